@@ -17,6 +17,7 @@ pub mod geom;
 pub mod kernels;
 pub mod mesh;
 pub mod model;
+pub mod scene;
 pub mod lammps;
 
 pub use geom::Vec3;

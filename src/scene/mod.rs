@@ -1,0 +1,129 @@
+//! Scenes: an experiment described in physical units (a TOML file, docs/scenes.md), checked,
+//! and turned into the [`Model`] that the deck writer and the native engine both read.
+//!
+//! - [`spec`]: the file format, one serde struct per table, unknown fields rejected;
+//! - [`validate`]: the rules serde cannot express (which fields an experiment allows, ranges);
+//! - [`model`]: model units, the terms of Table S1, box, fluid, walls, loads, initial particles.
+//!
+//! The five built-in scenes are the files in `scenes/`, compiled in, so `rbc gen stretching`
+//! needs no file and `scenes/stretching.toml` is a starting point for one's own.
+
+pub mod model;
+pub mod spec;
+pub mod validate;
+
+pub use model::{CellParams, Fluid, Load, Model, Protocol, Stage, Walls};
+pub use spec::Scene;
+
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The built-in scenes: name and file text.
+pub const BUILTIN: [(&str, &str); 5] = [
+    ("micropipette", include_str!("../../scenes/micropipette.toml")),
+    ("fluctuations", include_str!("../../scenes/fluctuations.toml")),
+    ("tank-treading", include_str!("../../scenes/tank-treading.toml")),
+    ("channel-flow", include_str!("../../scenes/channel-flow.toml")),
+    ("stretching", include_str!("../../scenes/stretching.toml")),
+];
+
+#[derive(Debug, Error)]
+pub enum SceneError {
+    #[error("{source_name}: {message}")]
+    Parse { source_name: String, message: String },
+    /// A field with a value the model cannot use.
+    #[error("{source_name}{}: {field}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid { source_name: String, line: Option<usize>, field: String, message: String },
+    #[error("{0}")]
+    Io(String),
+    #[error("building the scene: {0}")]
+    Engine(String),
+}
+
+impl SceneError {
+    pub(crate) fn engine(e: crate::engine::EngineError) -> SceneError {
+        SceneError::Engine(e.to_string())
+    }
+}
+
+/// A parsed scene with where it came from (a built-in name or a file), for messages and for
+/// paths relative to the file.
+#[derive(Debug, Clone)]
+pub struct SourcedScene {
+    pub scene: Scene,
+    /// `builtin:<name>` or the file path.
+    pub source: String,
+    /// The TOML text, to find a field's line for an error.
+    pub text: String,
+    /// Folder that relative paths in the scene are relative to.
+    pub dir: PathBuf,
+}
+
+impl SourcedScene {
+    /// Parses TOML text. Any input gives a scene or an error, never a panic.
+    pub fn parse(text: &str, source: &str, dir: &Path) -> Result<SourcedScene, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse { source_name: source.to_string(), message: e.to_string() })?;
+        let sourced = SourcedScene { scene, source: source.to_string(), text: text.to_string(), dir: dir.to_path_buf() };
+        validate::check(&sourced)?;
+        Ok(sourced)
+    }
+
+    /// A built-in name (`stretching`, ...) or a path to a scene file.
+    pub fn load(name_or_path: &str) -> Result<SourcedScene, SceneError> {
+        if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return SourcedScene::parse(text, &format!("builtin:{name}"), Path::new("."));
+        }
+        let path = Path::new(name_or_path);
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+            SceneError::Io(format!(
+                "{name_or_path}: not a built-in scene ({}) and not a readable file: {e}",
+                names.join(", ")
+            ))
+        })?;
+        SourcedScene::parse(&text, name_or_path, path.parent().unwrap_or(Path::new(".")))
+    }
+
+    pub fn relative(&self, path: &Path) -> PathBuf {
+        if path.is_absolute() {
+            path.to_path_buf()
+        } else {
+            self.dir.join(path)
+        }
+    }
+
+    /// An error about `field` (dotted, e.g. `experiment.forces`), with its line if it is in the text.
+    pub fn invalid(&self, field: &str, message: impl Into<String>) -> SceneError {
+        SceneError::Invalid { source_name: self.source.clone(), line: line_of(&self.text, field), field: field.to_string(), message: message.into() }
+    }
+}
+
+/// The 1-based line of a dotted key `table.key` (or of `[table]` for a bare table name) in
+/// TOML text, following `[table]` headers and inline `key = { ... }` tables one level deep.
+fn line_of(text: &str, field: &str) -> Option<usize> {
+    let (table, key) = match field.rsplit_once('.') {
+        Some((t, k)) => (t, k),
+        None => ("", field),
+    };
+    let mut current = String::new();
+    for (n, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if let Some(header) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            current = header.trim().to_string();
+            if current == field {
+                return Some(n + 1);
+            }
+            continue;
+        }
+        let Some((k, _)) = line.split_once('=') else { continue };
+        let k = k.trim();
+        if current == table && k == key {
+            return Some(n + 1);
+        }
+        // `table = { key = ... }` or a key of the parent table naming the whole field.
+        if (current.is_empty() && k == table) || (!table.is_empty() && table.rsplit_once('.').is_some_and(|(t, last)| t == current && last == k)) {
+            return Some(n + 1);
+        }
+    }
+    None
+}

@@ -1,0 +1,562 @@
+//! A validated scene turned into model units: the one description that both the LAMMPS deck
+//! writer and the native engine read (architecture.md, "scenes are data").
+//!
+//! [`Model::build`] derives everything a run needs and nothing the experiment does not: the
+//! membrane terms of Table S1 (a term the paper calls "independent" is not in [`Model::terms`]
+//! at all), the box and walls, the fluid, the held vertices, the loads and the stages, and the
+//! initial particles, fluid included, drawn from the scene's seed. Both back ends start from
+//! [`Model::initial`], so their trajectories can be compared step by step.
+
+use super::spec::*;
+use super::{SceneError, SourcedScene};
+use crate::engine::fill::{fill, FluidFill};
+use crate::engine::membrane::MembraneTerms;
+use crate::engine::walls::{freeze_wall_layers, Channel, Wall};
+use crate::engine::{Particle, SimBox, State};
+use crate::kernels::dpd::{Dpd, DpdCoeffs};
+use crate::mesh::{generate, io as mesh_io, Mesh};
+use crate::model::cell::{CellKind, Membrane, Placement, ReferenceShape, Role};
+use crate::model::params::{
+    Geometry, OneComponent, OneComponentInputs, ShearModulusPreset, TwoComponent, TwoComponentInputs,
+};
+use crate::model::units::{paper_membrane_viscosity, Quantity, UnitMatch, Units, PN_PER_UM, PN_S_PER_UM};
+use crate::Vec3;
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{rngs::StdRng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+/// Engine particle types (LAMMPS atom types are these plus one).
+pub mod types {
+    /// Bilayer vertices of two-component cells, or the single network of one-component cells.
+    pub const BILAYER: u32 = 0;
+    pub const CYTOSKELETON: u32 = 1;
+    /// Cytosol, enclosed by the cell.
+    pub const INNER: u32 = 2;
+    /// Plasma, outside.
+    pub const OUTER: u32 = 3;
+    /// Frozen fluid beyond a wall.
+    pub const WALL: u32 = 4;
+    pub const COUNT: u32 = 5;
+    pub const NAMES: [&str; 5] = ["bilayer", "cytoskeleton", "inner fluid", "outer fluid", "wall"];
+}
+
+/// The derived cell parameters of either model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CellParams {
+    Two(TwoComponent),
+    One(OneComponent),
+}
+
+impl CellParams {
+    pub fn two(&self) -> Option<&TwoComponent> {
+        match self {
+            CellParams::Two(p) => Some(p),
+            CellParams::One(_) => None,
+        }
+    }
+    pub fn one(&self) -> Option<&OneComponent> {
+        match self {
+            CellParams::One(p) => Some(p),
+            CellParams::Two(_) => None,
+        }
+    }
+    pub fn kbt(&self) -> f64 {
+        match self {
+            CellParams::Two(p) => p.kbt,
+            CellParams::One(p) => p.kbt,
+        }
+    }
+}
+
+/// The DPD solvent in model units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fluid {
+    pub density: f64,
+    pub repulsion: f64,
+    pub gamma_outer: f64,
+    pub gamma_inner: f64,
+    pub gamma_membrane: f64,
+    pub s: f64,
+    pub cutoff: f64,
+}
+
+/// Two no-slip walls normal to z at `z = 0` and `z = height`, each with its x velocity, and a
+/// body force along x on every fluid particle (pressure-driven flow).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Walls {
+    pub height: f64,
+    pub velocity_lo: f64,
+    pub velocity_hi: f64,
+    pub body_force: f64,
+    /// Depth of the frozen layers beyond each wall.
+    pub layer: f64,
+}
+
+impl Walls {
+    pub fn channel(&self, sim_box: &SimBox) -> Result<Channel, SceneError> {
+        let wall = |position, vx| Wall { position, velocity: Vec3::new(vx, 0.0, 0.0) };
+        Channel::new(sim_box, 2, wall(0.0, self.velocity_lo), wall(self.height, self.velocity_hi)).map_err(SceneError::engine)
+    }
+}
+
+/// The load of the experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Load {
+    None,
+    /// Equal and opposite total forces along x on two vertex patches (membrane ids); the
+    /// stage's load is the force on `plus` (model units), `minus` gets its negative.
+    Patches { minus: Vec<u32>, plus: Vec<u32> },
+    /// A pipette along +x whose mouth is at `mouth` (model lengths); the stage's load is the
+    /// suction pressure (model units).
+    Pipette { mouth: Vec3, axis: Vector3<f64>, radius: f64 },
+}
+
+/// One quasi-static stage: the target volume (a multiple of V0) and the load value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    pub label: String,
+    pub volume_ratio: f64,
+    /// Load in model units (force per patch, or pressure).
+    pub load: f64,
+    /// The same in the scene's physical unit (pN or Pa), for reports.
+    pub load_physical: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Protocol {
+    /// Velocity Verlet with the DPD thermostat.
+    Dynamics { dt: f64, steps: u64 },
+    /// One minimisation per stage.
+    QuasiStatic { stages: Vec<Stage>, minimize: MinimizeSpec },
+}
+
+/// Everything a run needs, in model units (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub scene: Scene,
+    /// Where the scene came from: a built-in name or a file path (for messages).
+    pub source: String,
+    pub units: Units,
+    /// The cell's stress-free shape (model lengths, centred at the origin).
+    pub shape: ReferenceShape,
+    pub kind: CellKind,
+    /// The placed cell, its reference geometry and topology (membrane ids 0..).
+    pub membrane: Membrane,
+    pub params: CellParams,
+    pub terms: MembraneTerms,
+    pub sim_box: SimBox,
+    pub fluid: Option<Fluid>,
+    pub walls: Option<Walls>,
+    /// The pair table of the engine and of `pair_style rbc/dpd` (all pairs inert without fluid).
+    pub dpd: Dpd,
+    /// Membrane ids held fixed (adhesion, attachment).
+    pub fixed: Vec<u32>,
+    pub load: Load,
+    pub protocol: Protocol,
+    /// All particles at the start: membrane first (id = membrane id), then fluid and walls.
+    pub initial: State,
+}
+
+/// Mass of every particle (model units).
+pub const MASS: f64 = 1.0;
+/// No fluid particle starts closer than this to a bilayer triangle (model lengths).
+const FLUID_SHELL: f64 = 0.3;
+/// Gap between the bottom wall and the lowest vertex of a cell resting on it (µm).
+const RESTING_GAP: f64 = 0.3;
+/// Gap between the cell's rim and the pipette mouth at the start (µm).
+const PIPETTE_GAP: f64 = 0.1;
+
+impl Model {
+    pub fn build(sourced: &SourcedScene) -> Result<Model, SceneError> {
+        let scene = &sourced.scene;
+        let invalid = |field: &str, message: String| sourced.invalid(field, message);
+        super::validate::check(sourced)?;
+
+        let u = &scene.units;
+        let units = Units::new(UnitMatch {
+            diameter_model: u.diameter_model,
+            diameter_si: u.diameter * 1e-6,
+            shear_modulus_model: u.shear_modulus_model,
+            shear_modulus_si: u.shear_modulus * PN_PER_UM,
+            viscosity_model: u.viscosity_model,
+            viscosity_si: u.viscosity,
+            temperature: u.temperature,
+        })
+        .map_err(|e| invalid("units", e.to_string()))?;
+        let per_um = 1e-6 / units.scale(Quantity::Length);
+        let um = |x: f64| x * per_um;
+
+        // The cell: mesh in µm, scaled to model lengths and centred.
+        let c = &scene.cell;
+        let mut mesh: Mesh = match (&c.nv, &c.mesh) {
+            (Some(nv), None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
+            (None, Some(path)) => {
+                let path = sourced.relative(path);
+                mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: true })
+                    .map_err(|e| invalid("cell.mesh", e.to_string()))?
+            }
+            _ => unreachable!("validate::check requires exactly one of cell.nv and cell.mesh"),
+        };
+        let centroid = mesh.vertices.iter().sum::<Vec3>() / mesh.vertices.len() as f64;
+        for v in mesh.vertices.iter_mut() {
+            *v = (*v - centroid) * per_um;
+        }
+        let shape = ReferenceShape::new(mesh).map_err(|e| invalid("cell.mesh", e.to_string()))?;
+        let mean_l0 = shape.edge_length.iter().sum::<f64>() / shape.edge_length.len() as f64;
+
+        let kind = match c.model {
+            CellModel::TwoComponent => CellKind::TwoComponent,
+            CellModel::OneComponent => CellKind::OneComponent,
+        };
+        let shear_modulus = match &c.shear_modulus {
+            None => ShearModulusPreset::Default.value(),
+            Some(ShearModulus::Value(v)) => v * PN_PER_UM,
+            Some(ShearModulus::Preset(name)) => ShearModulusPreset::from_name(name)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = ShearModulusPreset::ALL.iter().map(|p| p.name()).collect();
+                    invalid("cell.shear_modulus", format!("unknown preset {name:?}; allowed: a value in pN/µm or one of {}", names.join(", ")))
+                })?
+                .value(),
+        };
+        let params = match kind {
+            CellKind::TwoComponent => {
+                let d = TwoComponentInputs::default();
+                let friction = c.coupling_friction.map(|f| f * PN_S_PER_UM);
+                let inputs = TwoComponentInputs {
+                    shear_modulus,
+                    bending_modulus: c.bending_modulus.unwrap_or(d.bending_modulus),
+                    cytoskeleton_viscosity: c.cytoskeleton_viscosity.map(paper_membrane_viscosity).unwrap_or(d.cytoskeleton_viscosity),
+                    bilayer_viscosity: c.bilayer_viscosity.map(paper_membrane_viscosity).unwrap_or(d.bilayer_viscosity),
+                    coupling_stiffness: c.coupling_stiffness.map(|k| k * PN_PER_UM).unwrap_or(d.coupling_stiffness),
+                    coupling_damping: friction.unwrap_or(d.coupling_damping),
+                    coupling_friction: friction.unwrap_or(d.coupling_friction),
+                    coupling_strength: c.coupling_strength.map(|s| s * 1e-12).unwrap_or(d.coupling_strength),
+                    kl: c.kl.unwrap_or(d.kl),
+                    kv: c.kv.unwrap_or(d.kv),
+                    prestress: match c.cytoskeleton {
+                        CytoskeletonLaw::StressFree => None,
+                        CytoskeletonLaw::Prestressed => Some(c.prestress.unwrap_or(-30.0) * PN_PER_UM),
+                    },
+                    ..d
+                };
+                CellParams::Two(
+                    TwoComponent::derive(&inputs, &units, Geometry { mean_l0, nv: Some(shape.nv()) })
+                        .map_err(|e| invalid("cell", e.to_string()))?,
+                )
+            }
+            CellKind::OneComponent => {
+                let d = OneComponentInputs::default();
+                let eta = match (c.cytoskeleton_viscosity, c.bilayer_viscosity) {
+                    (None, None) => d.membrane_viscosity,
+                    (s, b) => paper_membrane_viscosity(s.unwrap_or(0.0) + b.unwrap_or(0.0)),
+                };
+                let inputs = OneComponentInputs {
+                    shear_modulus,
+                    bending_modulus: c.bending_modulus.unwrap_or(d.bending_modulus),
+                    membrane_viscosity: eta,
+                    kv: c.kv.unwrap_or(d.kv),
+                    ..d
+                };
+                CellParams::One(OneComponent::derive(&inputs, &units, mean_l0).map_err(|e| invalid("cell", e.to_string()))?)
+            }
+        };
+        let kbt = params.kbt();
+        let terms = terms_of(&scene.experiment, kind);
+
+        // Box and walls.
+        let size = Vec3::from(scene.domain.size.map(um));
+        let fluid = scene.fluid.map(|f| Fluid {
+            density: f.density,
+            repulsion: f.repulsion.unwrap_or(75.0 * kbt / f.density),
+            gamma_outer: f.gamma_outer,
+            gamma_inner: f.gamma_inner,
+            gamma_membrane: f.gamma_membrane,
+            s: f.s,
+            cutoff: f.cutoff,
+        });
+        let walls = match &scene.experiment {
+            Experiment::TankTreading { shear_rate } => {
+                let rate = shear_rate * units.scale(Quantity::Time);
+                let u_wall = rate * size.z / 2.0;
+                Some(Walls { height: size.z, velocity_lo: -u_wall, velocity_hi: u_wall, body_force: 0.0, layer: 0.0 })
+            }
+            Experiment::ChannelFlow { wall_shear_stress, .. } => {
+                let tau = units.to_model(Quantity::Pressure, *wall_shear_stress);
+                let density = fluid.map_or(1.0, |f| f.density);
+                // Plane Poiseuille flow: τw = n g H / 2 for a force g on each of n particles per volume.
+                Some(Walls { height: size.z, velocity_lo: 0.0, velocity_hi: 0.0, body_force: 2.0 * tau / (density * size.z), layer: 0.0 })
+            }
+            _ => None,
+        }
+        .map(|w| Walls { layer: fluid.map_or(1.0, |f| f.cutoff.max(1.0)), ..w });
+        let sim_box = match &walls {
+            Some(w) => SimBox::new(Vec3::new(0.0, 0.0, -w.layer), Vec3::new(size.x, size.y, size.z + w.layer), [true, true, false]),
+            None => SimBox::new(Vec3::zeros(), size, [true; 3]),
+        }
+        .map_err(|e| invalid("domain.size", e.to_string()))?;
+
+        // Placement: tilted about x, centred in the box or resting on the bottom wall.
+        let rotation = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), c.tilt.to_radians());
+        let rotated: Vec<Vec3> = shape.mesh.vertices.iter().map(|v| rotation * v).collect();
+        let lowest = rotated.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+        let centre = match (c.centre, &scene.experiment) {
+            (Some(p), _) => Vec3::from(p.map(um)),
+            (None, Experiment::ChannelFlow { .. }) => Vec3::new(size.x / 2.0, size.y / 2.0, um(RESTING_GAP) - lowest),
+            (None, _) => size / 2.0,
+        };
+        let placement = Placement { rotation, translation: centre };
+        let mut membrane = Membrane::new();
+        membrane.add_cell(&shape, kind, placement).map_err(|e| invalid("cell", e.to_string()))?;
+        let inside = |p: &Vec3| {
+            (0..3).all(|a| p[a] > sim_box.lo()[a] && p[a] < sim_box.hi()[a])
+                && walls.map_or(true, |w| p.z > 0.0 && p.z < w.height)
+        };
+        if let Some(v) = membrane.positions.iter().position(|p| !inside(p)) {
+            return Err(invalid(
+                "domain.size",
+                format!("the cell does not fit: vertex {v} at {:?} µm lies outside the box or beyond a wall", (membrane.positions[v] / per_um).as_slice()),
+            ));
+        }
+
+        let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um);
+        let (load, protocol) = load_and_protocol(scene, &membrane, kind, &units, per_um)?;
+        let dpd = pair_table(fluid, kbt).map_err(|e| invalid("fluid", e.to_string()))?;
+
+        // Particles: membrane (thermal velocities in dynamic scenes), then fluid and walls.
+        let masses = vec![MASS; types::COUNT as usize];
+        let mut initial = State::new(masses.clone());
+        let dynamic = matches!(protocol, Protocol::Dynamics { .. });
+        let mut rng = StdRng::seed_from_u64(scene.seed as u64);
+        let thermal = Normal::new(0.0, (kbt / MASS).sqrt()).expect("kBT is positive");
+        let nmembrane = membrane.positions.len();
+        let mut velocities: Vec<Vec3> = (0..nmembrane)
+            .map(|_| if dynamic { Vec3::from_fn(|_, _| thermal.sample(&mut rng)) } else { Vec3::zeros() })
+            .collect();
+        let mobile: Vec<usize> = (0..nmembrane).filter(|k| !fixed.contains(&(*k as u32))).collect();
+        if dynamic && !mobile.is_empty() {
+            let mean = mobile.iter().map(|&k| velocities[k]).sum::<Vec3>() / mobile.len() as f64;
+            mobile.iter().for_each(|&k| velocities[k] -= mean);
+        }
+        for (k, &x) in membrane.positions.iter().enumerate() {
+            let kind = match membrane.role[k] {
+                Role::Cytoskeleton => types::CYTOSKELETON,
+                Role::Bilayer | Role::Combined => types::BILAYER,
+            };
+            let frozen = fixed.contains(&(k as u32));
+            let v = if frozen { Vec3::zeros() } else { velocities[k] };
+            initial.push(Particle { x, v, kind, id: k as u32, molecule: 1, frozen });
+        }
+        if let Some(f) = fluid {
+            let spec = FluidFill {
+                density: f.density,
+                shell: FLUID_SHELL,
+                inner_type: types::INNER,
+                outer_type: types::OUTER,
+                kbt,
+                first_id: nmembrane as u32,
+                seed: scene.seed as u64 + 1,
+            };
+            let particles = fill(&sim_box, &membrane, &membrane.positions, &masses, &spec).map_err(SceneError::engine)?;
+            particles.into_iter().for_each(|p| initial.push(Particle { molecule: 0, ..p }));
+        }
+        if let Some(w) = &walls {
+            let channel = w.channel(&sim_box)?;
+            freeze_wall_layers(&mut initial, &sim_box, &channel, w.layer, fluid.map_or(1.0, |f| f.cutoff)).map_err(SceneError::engine)?;
+            for i in nmembrane..initial.len() {
+                if initial.frozen[i] {
+                    initial.types[i] = types::WALL;
+                }
+            }
+        }
+        Ok(Model {
+            scene: scene.clone(),
+            source: sourced.source.clone(),
+            units,
+            shape,
+            kind,
+            membrane,
+            params,
+            terms,
+            sim_box,
+            fluid,
+            walls,
+            dpd,
+            fixed,
+            load,
+            protocol,
+            initial,
+        })
+    }
+
+    /// Membrane particles (ids `0..n`).
+    pub fn nmembrane(&self) -> usize {
+        self.membrane.positions.len()
+    }
+
+    /// Model length per µm.
+    pub fn per_um(&self) -> f64 {
+        1e-6 / self.units.scale(Quantity::Length)
+    }
+}
+
+/// The membrane terms of Table S1 for the experiment (a term it calls independent is off).
+pub fn terms_of(experiment: &Experiment, kind: CellKind) -> MembraneTerms {
+    let two = kind == CellKind::TwoComponent;
+    let elastic = MembraneTerms {
+        springs: true,
+        area_repulsion: true,
+        bending: true,
+        local_area: true,
+        global_area: !two,
+        volume: true,
+        coupling_elastic: two,
+        ..MembraneTerms::none()
+    };
+    match experiment {
+        Experiment::Stretching { .. } | Experiment::Micropipette { .. } | Experiment::Fluctuations { .. } => elastic,
+        Experiment::TankTreading { .. } => MembraneTerms { coupling_dissipative: two, viscosity: true, ..elastic },
+        Experiment::ChannelFlow { .. } => MembraneTerms { coupling_breaking: two, ..elastic },
+    }
+}
+
+/// The DPD table: fluid–fluid repulsion and friction, friction between fluid and membrane,
+/// wall particles as plasma; membrane–membrane pairs inert (the bonded terms hold the cell).
+fn pair_table(fluid: Option<Fluid>, kbt: f64) -> Result<Dpd, crate::kernels::KernelError> {
+    use types::*;
+    let inert = DpdCoeffs { a: 0.0, gamma: 0.0, rc: 1.0, s: 0.25 };
+    let Some(f) = fluid else {
+        let pairs: Vec<(usize, usize, DpdCoeffs)> =
+            (0..COUNT as usize).flat_map(|i| (i..COUNT as usize).map(move |j| (i, j, inert))).collect();
+        return Dpd::new(kbt, COUNT as usize, &pairs);
+    };
+    let c = |a, gamma| DpdCoeffs { a, gamma, rc: f.cutoff, s: f.s };
+    let fluid_gamma = |i: u32, j: u32| match (i.min(j), i.max(j)) {
+        (INNER, INNER) => f.gamma_inner,
+        (INNER, _) => 0.5 * (f.gamma_inner + f.gamma_outer),
+        _ => f.gamma_outer,
+    };
+    let mut pairs = Vec::new();
+    for i in 0..COUNT {
+        for j in i..COUNT {
+            let membrane = |t: u32| t == BILAYER || t == CYTOSKELETON;
+            let coeffs = match (membrane(i), membrane(j), i == WALL && j == WALL) {
+                (true, true, _) | (_, _, true) => inert,
+                (true, false, _) | (false, true, _) => {
+                    if i == WALL || j == WALL {
+                        inert
+                    } else {
+                        c(0.0, f.gamma_membrane)
+                    }
+                }
+                (false, false, _) => c(f.repulsion, fluid_gamma(i, j)),
+            };
+            pairs.push((i as usize, j as usize, coeffs));
+        }
+    }
+    Dpd::new(kbt, COUNT as usize, &pairs)
+}
+
+/// Membrane ids whose mesh vertex is among those of the experiment's held set; both networks
+/// of a two-component cell are held at a held vertex.
+fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, per_um: f64) -> Vec<u32> {
+    let nv = match kind {
+        CellKind::TwoComponent => membrane.positions.len() / 2,
+        CellKind::OneComponent => membrane.positions.len(),
+    };
+    let x = &membrane.positions[..nv];
+    let mut by_height: Vec<usize> = (0..nv).collect();
+    by_height.sort_by(|&a, &b| x[a].z.total_cmp(&x[b].z).then(a.cmp(&b)));
+    let vertices: Vec<usize> = match experiment {
+        Experiment::Fluctuations { fixed_fraction, .. } => {
+            let n = ((fixed_fraction * nv as f64).round() as usize).clamp(1, nv);
+            by_height[..n].to_vec()
+        }
+        Experiment::ChannelFlow { attachment, .. } => {
+            let bottom = x[by_height[0]];
+            // Candidates: the vertices of the lowest layer (within a fifth of a µm of the bottom).
+            let low: Vec<usize> = by_height.iter().copied().take_while(|&k| x[k].z - bottom.z < 0.2 * per_um).collect();
+            let centre = low.iter().map(|&k| x[k]).sum::<Vec3>() / low.len() as f64;
+            let planar = |k: usize, p: Vec3| ((x[k] - p).xy()).norm();
+            match attachment {
+                Attachment::Line { length } => {
+                    let half = Vec3::new(length * per_um / 2.0, 0.0, 0.0);
+                    let nearest = |p: Vec3| *low.iter().min_by(|&&a, &&b| planar(a, p).total_cmp(&planar(b, p)).then(a.cmp(&b))).unwrap();
+                    let mut ends = vec![nearest(centre - half), nearest(centre + half)];
+                    ends.dedup();
+                    ends
+                }
+                Attachment::Disc { diameter } => {
+                    let r = diameter * per_um / 2.0;
+                    let mut disc: Vec<usize> = low.iter().copied().filter(|&k| planar(k, centre) <= r).collect();
+                    if disc.is_empty() {
+                        disc.push(*low.iter().min_by(|&&a, &&b| planar(a, centre).total_cmp(&planar(b, centre))).unwrap());
+                    }
+                    disc
+                }
+            }
+        }
+        _ => Vec::new(),
+    };
+    let mut ids: Vec<u32> = vertices.iter().map(|&k| k as u32).collect();
+    if kind == CellKind::TwoComponent {
+        ids.extend(vertices.iter().map(|&k| (k + nv) as u32));
+    }
+    ids.sort_unstable();
+    ids
+}
+
+fn load_and_protocol(
+    scene: &Scene,
+    membrane: &Membrane,
+    kind: CellKind,
+    units: &Units,
+    per_um: f64,
+) -> Result<(Load, Protocol), SceneError> {
+    let nv = match kind {
+        CellKind::TwoComponent => membrane.positions.len() / 2,
+        CellKind::OneComponent => membrane.positions.len(),
+    };
+    // The surface the loads act on: the bilayer (or the single network).
+    let x = &membrane.positions[..nv];
+    let run = &scene.run;
+    let dynamics = || Protocol::Dynamics { dt: run.dt.unwrap_or_default(), steps: run.steps.unwrap_or_default() };
+    let quasi = |stages| Protocol::QuasiStatic { stages, minimize: run.minimize.expect("validated") };
+    Ok(match &scene.experiment {
+        Experiment::Stretching { forces, patch_diameter } => {
+            let extreme = |sign: f64| (0..nv).max_by(|&a, &b| (sign * x[a].x).total_cmp(&(sign * x[b].x)).then(b.cmp(&a))).unwrap();
+            let patch = |sign: f64| -> Vec<u32> {
+                let tip = x[extreme(sign)];
+                (0..nv).filter(|&k| (x[k] - tip).norm() <= patch_diameter * per_um / 2.0).map(|k| k as u32).collect()
+            };
+            let stages = forces
+                .iter()
+                .map(|&f| Stage {
+                    label: format!("F = {f} pN"),
+                    volume_ratio: 1.0,
+                    load: units.to_model(Quantity::Force, f * 1e-12),
+                    load_physical: f,
+                })
+                .collect();
+            (Load::Patches { minus: patch(-1.0), plus: patch(1.0) }, quasi(stages))
+        }
+        Experiment::Micropipette { pipette_radius, pressures, swelling, swelling_stages } => {
+            let rim = x.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            let centre = x.iter().sum::<Vec3>() / nv as f64;
+            let mouth = Vec3::new(rim + PIPETTE_GAP * per_um, centre.y, centre.z);
+            let mut stages: Vec<Stage> = (1..=*swelling_stages)
+                .map(|k| {
+                    let ratio = 1.0 + (swelling - 1.0) * k as f64 / *swelling_stages as f64;
+                    Stage { label: format!("swelling V/V0 = {ratio:.3}"), volume_ratio: ratio, load: 0.0, load_physical: 0.0 }
+                })
+                .collect();
+            stages.extend(pressures.iter().map(|&p| Stage {
+                label: format!("ΔP = {p} Pa"),
+                volume_ratio: *swelling,
+                load: units.to_model(Quantity::Pressure, p),
+                load_physical: p,
+            }));
+            (Load::Pipette { mouth, axis: Vector3::x(), radius: pipette_radius * per_um }, quasi(stages))
+        }
+        Experiment::Fluctuations { .. } | Experiment::TankTreading { .. } | Experiment::ChannelFlow { .. } => (Load::None, dynamics()),
+    })
+}
