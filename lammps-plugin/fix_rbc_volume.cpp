@@ -22,16 +22,16 @@ namespace {
 const char *const XREF = "rbc_xref";
 constexpr size_t MESSAGE_CAPACITY = 1024;
 // Columns of the global array, one row per cell.
-constexpr int NCOLUMNS = 6;
+constexpr int NCOLUMNS = 8;
 }    // namespace
 
-/* fix ID group rbc/volume angle-type keyword value ...   keywords: ka, kv */
+/* fix ID group rbc/volume angle-type keyword value ...   keywords: ka, kv, vratio */
 
 FixRBCVolume::FixRBCVolume(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), angle_type(0), coeff{0.0, 0.0}, xref_index(-1), cells_ready(false),
+    Fix(lmp, narg, arg), angle_type(0), coeff{0.0, 0.0, 1.0}, xref_index(-1), cells_ready(false),
     energy_total(0.0)
 {
-  const char *usage = "fix ID group rbc/volume angle-type ka KA kv KV";
+  const char *usage = "fix ID group rbc/volume angle-type ka KA kv KV [vratio R]";
   if (narg < 6) error->all(FLERR, "Fix rbc/volume: too few arguments; usage: {}", usage);
   if (!atom->molecule_flag)
     error->all(FLERR, "Fix rbc/volume needs molecule IDs (one per cell): use an atom style with "
@@ -46,7 +46,10 @@ FixRBCVolume::FixRBCVolume(LAMMPS *lmp, int narg, char **arg) :
     const double value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
     if (strcmp(arg[iarg], "ka") == 0) coeff.ka = value;
     else if (strcmp(arg[iarg], "kv") == 0) coeff.kv = value;
-    else error->all(FLERR, "Fix rbc/volume: unknown keyword {}; usage: {}", arg[iarg], usage);
+    else if (strcmp(arg[iarg], "vratio") == 0) {
+      coeff.vratio = value;
+      continue;    // a target alone is no term: ka or kv must still be given
+    } else error->all(FLERR, "Fix rbc/volume: unknown keyword {}; usage: {}", arg[iarg], usage);
     given = true;
   }
   if (!given) error->all(FLERR, "Fix rbc/volume: give ka and/or kv; usage: {}", usage);
@@ -224,7 +227,8 @@ double FixRBCVolume::compute_scalar()
   return energy_total;
 }
 
-/* Row i = cell i (molecule IDs in increasing order): molecule ID, A, A0, V, V0, energy. */
+/* Row i = cell i (molecule IDs in increasing order): molecule ID, A, A0, V, V0 (of the reference
+   shape, not scaled by vratio), energy, area energy, volume energy. */
 
 double FixRBCVolume::compute_array(int i, int j)
 {
@@ -236,6 +240,8 @@ double FixRBCVolume::compute_array(int i, int j)
     case 3: return total[2 * i + 1];
     case 4: return reference[2 * i + 1];
     case 5: return energy[2 * i] + energy[2 * i + 1];
+    case 6: return energy[2 * i];
+    case 7: return energy[2 * i + 1];
     default: return 0.0;
   }
 }

@@ -172,7 +172,7 @@ int rbc_angle_area_check_coeff(const RbcAreaCoeff *coeff, char *message, size_t 
 
 /* fix rbc/volume. */
 struct RbcVolumeCoeff {
-  double ka, kv;
+  double ka, kv, vratio; /* vratio: target volume / V0 */
 };
 
 struct RbcFixVolumeArgs {

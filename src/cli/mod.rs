@@ -8,6 +8,7 @@ pub mod params;
 pub mod run;
 pub mod units;
 pub mod viscosity;
+pub mod gen;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +39,8 @@ pub enum Command {
     BenchFluid(bench_fluid::BenchFluidArgs),
     /// Measure a DPD fluid's viscosity by reverse Poiseuille flow (and in LAMMPS).
     Viscosity(viscosity::ViscosityArgs),
+    /// Write the LAMMPS deck of a scene (data file, input deck, parameter report).
+    Gen(gen::GenArgs),
 }
 
 pub fn main() -> anyhow::Result<()> {
@@ -49,5 +52,6 @@ pub fn main() -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::BenchFluid(a) => bench_fluid::run(a),
         Command::Viscosity(a) => viscosity::run(a),
+        Command::Gen(a) => gen::run(a),
     }
 }

@@ -31,7 +31,7 @@ use std::ffi::c_char;
 
 const STYLE: &str = "Fix rbc/volume";
 
-/// The stiffnesses of the fix, `fix ID group rbc/volume N ka KA kv KV`.
+/// The coefficients of the fix, `fix ID group rbc/volume N ka KA kv KV vratio R`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VolumeCoeff {
@@ -39,6 +39,11 @@ pub struct VolumeCoeff {
     pub ka: f64,
     /// Volume stiffness kv (energy / volume), `>= 0`.
     pub kv: f64,
+    /// Target volume as a multiple of the reference V0 (`> 0`; 1 for the stress-free volume):
+    /// the volume term is `kv (V - R V0)² / (2 R V0)`, as if the reference shape had volume
+    /// `R V0`. Swelling stages (hypotonic cells, micropipette aspiration) redefine the fix with
+    /// a new `R`.
+    pub vratio: f64,
 }
 
 impl VolumeCoeff {
@@ -47,6 +52,9 @@ impl VolumeCoeff {
             if !(k.is_finite() && k >= 0.0) {
                 return Err(format!("{name} = {k} must be finite and >= 0"));
             }
+        }
+        if !(self.vratio.is_finite() && self.vratio > 0.0) {
+            return Err(format!("vratio = {} must be finite and > 0 (the target volume over V0)", self.vratio));
         }
         Ok(())
     }
@@ -260,7 +268,8 @@ pub unsafe extern "C" fn rbc_fix_volume_sums(args: *const RbcFixVolumeArgs, sums
 }
 
 /// The energies `[U_area, U_volume]` and slopes `[dU/dA, dU/dV]` of every cell from its reduced
-/// totals `[A, V]` and reference `[A0, V0]`; the error names the cell by its molecule ID.
+/// totals `[A, V]` and reference `[A0, V0]` (the volume term aims at `vratio V0`); the error
+/// names the cell by its molecule ID.
 pub fn cells(coeff: &VolumeCoeff, totals: &[[f64; 2]], reference: &[[f64; 2]], molecule_of_cell: &[i32], energy: &mut [[f64; 2]], slope: &mut [[f64; 2]]) -> Result<(), String> {
     coeff.validate()?;
     for c in 0..totals.len() {
@@ -279,7 +288,7 @@ pub fn cells(coeff: &VolumeCoeff, totals: &[[f64; 2]], reference: &[[f64; 2]], m
             ));
         }
         let (ea, sa) = penalty(coeff.ka, area, area0);
-        let (ev, sv) = penalty(coeff.kv, volume, volume0);
+        let (ev, sv) = penalty(coeff.kv, volume, coeff.vratio * volume0);
         energy[c] = [ea, ev];
         slope[c] = [sa, sv];
     }
@@ -471,7 +480,7 @@ mod tests {
         let mut totals = [0.0; 4];
         let a = args(&s, &s.x, &mut f, &cell_of_molecule, 2, &mask, s.x.len(), true);
         assert_eq!(unsafe { rbc_fix_volume_sums(&a, totals.as_mut_ptr(), &rep) }, RBC_OK);
-        let coeff = VolumeCoeff { ka: 30.0, kv: 70.0 };
+        let coeff = VolumeCoeff { ka: 30.0, kv: 70.0, vratio: 1.0 };
         let (mut energy, mut slope) = ([0.0; 4], [0.0; 4]);
         let rc = unsafe {
             rbc_fix_volume_cells(&coeff, 2, totals.as_ptr(), reference.as_ptr(), [1, 3].as_ptr(), energy.as_mut_ptr(), slope.as_mut_ptr(), buf.as_mut_ptr(), buf.len())
@@ -576,13 +585,13 @@ mod tests {
 
     #[test]
     fn bad_cells_and_triangles_are_errors() {
-        let coeff = VolumeCoeff { ka: 1.0, kv: 1.0 };
+        let coeff = VolumeCoeff { ka: 1.0, kv: 1.0, vratio: 1.0 };
         let (mut e, mut s) = ([[0.0; 2]; 1], [[0.0; 2]; 1]);
         let err = cells(&coeff, &[[1.0, -0.5]], &[[1.0, 1.0]], &[4], &mut e, &mut s).unwrap_err();
         assert!(err.contains("molecule 4") && err.contains("turned inside out"), "{err}");
         let err = cells(&coeff, &[[1.0, 1.0]], &[[1.0, -1.0]], &[4], &mut e, &mut s).unwrap_err();
         assert!(err.contains("reference positions") && err.contains("counter-clockwise"), "{err}");
-        assert!(cells(&VolumeCoeff { ka: -1.0, kv: 0.0 }, &[], &[], &[], &mut [], &mut []).is_err());
+        assert!(cells(&VolumeCoeff { ka: -1.0, kv: 0.0, vratio: 1.0 }, &[], &[], &[], &mut [], &mut []).is_err());
 
         let mut sc = scene();
         sc.molecule[2] = 3;
@@ -596,5 +605,26 @@ mod tests {
         assert_eq!(rc, RBC_ERROR);
         let msg = unsafe { std::ffi::CStr::from_ptr(buf.as_ptr()) }.to_string_lossy().into_owned();
         assert!(msg.contains("atoms 1 3 5") && msg.contains("joins molecules [1, 3, 1]"), "{msg}");
+    }
+
+    /// `vratio` moves the volume term's minimum to `vratio V0` and leaves the area term alone:
+    /// `U = kv (V - R V0)² / (2 R V0)`, `dU/dV = kv (V - R V0) / (R V0)` from the formula.
+    #[test]
+    fn vratio_scales_the_target_volume() {
+        let (a, a0, v, v0, r) = (11.0, 10.0, 5.5, 5.0, 1.2);
+        let coeff = VolumeCoeff { ka: 3.0, kv: 7.0, vratio: r };
+        let (mut e, mut s) = ([[0.0; 2]; 1], [[0.0; 2]; 1]);
+        cells(&coeff, &[[a, v]], &[[a0, v0]], &[1], &mut e, &mut s).unwrap();
+        let target = r * v0;
+        assert!((e[0][1] - 7.0 * (v - target).powi(2) / (2.0 * target)).abs() <= 1e-15);
+        assert!((s[0][1] - 7.0 * (v - target) / target).abs() <= 1e-15);
+        assert_eq!(e[0][0], 3.0 * (a - a0).powi(2) / (2.0 * a0));
+        // At V = R V0 the volume term vanishes with its force.
+        cells(&coeff, &[[a, target]], &[[a0, v0]], &[1], &mut e, &mut s).unwrap();
+        assert_eq!((e[0][1], s[0][1]), (0.0, 0.0));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let err = VolumeCoeff { vratio: bad, ..coeff }.validate().unwrap_err();
+            assert!(err.contains("vratio"), "{err}");
+        }
     }
 }

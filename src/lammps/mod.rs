@@ -28,3 +28,6 @@ pub mod angle_area;
 pub mod bond_visc;
 pub mod dihedral_bending;
 pub mod fix_volume;
+
+// The LAMMPS input deck of a scene (rbc gen).
+pub mod deck;

@@ -1,0 +1,1041 @@
+//! The LAMMPS deck of a scene: from a [`Model`], the data file (every particle of
+//! [`Model::initial`] with its velocity, the topology of the terms present, the reference
+//! positions and the coupling state), one input deck that loads the plugin and runs the whole
+//! protocol, and a parameter report (docs/deck.md describes them).
+//!
+//! A deck holds exactly the terms of [`Model::terms`]: each maps to one LAMMPS style,
+//!
+//! | term | style |
+//! |---|---|
+//! | springs | `bond_style rbc/wlcpow` on the cytoskeleton edges (or the one-component network) |
+//! | viscosity | `bond_style rbc/visc` on the edges of every network (`hybrid` with springs) |
+//! | bending | `dihedral_style rbc/bending` on the bilayer hinges |
+//! | local area | `angle_style rbc/area` on the bilayer triangles |
+//! | global area, volume | `fix rbc/volume` (always defined: it reports the cell's A and V) |
+//! | coupling (elastic, breaking, dissipative) | `fix rbc/coupling` |
+//! | fluid | `pair_style rbc/dpd` with the model's pair table |
+//!
+//! so that a deck with one term switched on (`rbc check`) compares that term alone with the
+//! native engine. Numbers are written in Rust's shortest round-trip form, so LAMMPS reads back
+//! exactly the positions, velocities and parameters of the model, and the files depend on
+//! nothing but the model (no dates, no paths): regenerating gives the same bytes.
+
+use crate::cli::units::g;
+use crate::engine::membrane::{MembraneReport, MembraneTerms};
+use crate::kernels::coupling::Reaction;
+use crate::model::cell::CellKind;
+use crate::model::params::Repulsion;
+use crate::model::units::{Quantity, ZERO_CELSIUS};
+use crate::scene::model::{types, MASS};
+use crate::scene::{CellParams, Load, Model, Protocol};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Neighbour-list skin (LAMMPS `neighbor SKIN bin`), the engine's default.
+const SKIN: f64 = 0.3;
+/// FIRE's initial timestep in quasi-static scenes (model time units); LAMMPS's FIRE grows it to
+/// ten times this.
+const MIN_DT: f64 = 1e-3;
+
+#[derive(Debug, Error)]
+pub enum DeckError {
+    /// The model holds something no style of the plugin can express.
+    #[error("the LAMMPS deck cannot express {0}")]
+    Unsupported(String),
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+}
+
+/// What to write besides the scene itself.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DeckOptions {
+    /// Replaces the scene's step count (dynamic scenes) or caps the iterations of each
+    /// minimisation (quasi-static scenes), e.g. for a short CI run.
+    pub steps: Option<u64>,
+    /// Stop after the setup's `run 0` (forces and thermo of the initial state), without the
+    /// protocol.
+    pub setup_only: bool,
+}
+
+/// A membrane energy that the deck's thermo output reports in its own column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EnergyTerm {
+    Springs,
+    Bending,
+    LocalArea,
+    GlobalArea,
+    Volume,
+    Coupling,
+}
+
+impl EnergyTerm {
+    /// The column name in the thermo output (`thermo_modify colname`).
+    pub fn column(self) -> &'static str {
+        match self {
+            EnergyTerm::Springs => "E_springs",
+            EnergyTerm::Bending => "E_bending",
+            EnergyTerm::LocalArea => "E_local_area",
+            EnergyTerm::GlobalArea => "E_global_area",
+            EnergyTerm::Volume => "E_volume",
+            EnergyTerm::Coupling => "E_coupling",
+        }
+    }
+
+    /// The same energy in the native engine's report.
+    pub fn of(self, report: &MembraneReport) -> f64 {
+        match self {
+            EnergyTerm::Springs => report.springs,
+            EnergyTerm::Bending => report.bending,
+            EnergyTerm::LocalArea => report.local_area,
+            EnergyTerm::GlobalArea => report.global_area,
+            EnergyTerm::Volume => report.volume,
+            EnergyTerm::Coupling => report.coupling,
+        }
+    }
+
+    /// The LAMMPS thermo keyword that holds it.
+    fn keyword(self) -> &'static str {
+        match self {
+            EnergyTerm::Springs => "ebond",
+            EnergyTerm::Bending => "edihed",
+            EnergyTerm::LocalArea => "eangle",
+            EnergyTerm::GlobalArea => "f_shape[1][7]",
+            EnergyTerm::Volume => "f_shape[1][8]",
+            EnergyTerm::Coupling => "f_link",
+        }
+    }
+}
+
+/// Thermo columns of the cell's current area and volume.
+pub const AREA_COLUMN: &str = "A_cell";
+pub const VOLUME_COLUMN: &str = "V_cell";
+
+/// The three files of a scene's deck, as text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Deck {
+    /// The scene name: the files are `<name>.data`, `in.<name>` and `params.md`.
+    pub name: String,
+    pub data: String,
+    pub input: String,
+    pub params: String,
+    /// The energies the thermo output reports by term, in column order.
+    pub energies: Vec<EnergyTerm>,
+}
+
+impl Deck {
+    pub fn data_file(&self) -> String {
+        format!("{}.data", self.name)
+    }
+
+    pub fn input_file(&self) -> String {
+        format!("in.{}", self.name)
+    }
+
+    pub const PARAMS_FILE: &'static str = "params.md";
+
+    /// Builds the deck of `model`.
+    pub fn build(model: &Model, options: &DeckOptions) -> Result<Deck, DeckError> {
+        let plan = Plan::new(model)?;
+        let energies = plan.energies();
+        Ok(Deck {
+            name: model.scene.name.clone(),
+            data: plan.data_file(),
+            input: plan.input(options),
+            params: plan.params_report(),
+            energies,
+        })
+    }
+
+    /// Writes the three files into `dir` (created if missing); returns their paths.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, DeckError> {
+        let io = |path: &Path, e: std::io::Error| DeckError::Io { path: path.to_path_buf(), message: e.to_string() };
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let mut written = Vec::new();
+        for (file, text) in [(self.data_file(), &self.data), (self.input_file(), &self.input), (Deck::PARAMS_FILE.to_string(), &self.params)] {
+            let path = dir.join(file);
+            std::fs::write(&path, text).map_err(|e| io(&path, e))?;
+            written.push(path);
+        }
+        Ok(written)
+    }
+}
+
+/// Shortest round-trip text of `x`: Rust's `{}` or `{:e}`, whichever is shorter.
+pub fn num(x: f64) -> String {
+    let plain = format!("{x}");
+    let sci = format!("{x:e}");
+    if sci.len() < plain.len() {
+        sci
+    } else {
+        plain
+    }
+}
+
+/// Atom ids (1-based) as LAMMPS `group id` ranges `a:b`, wrapped into `&`-continued lines.
+fn id_ranges(ids: &[u32]) -> String {
+    let mut sorted: Vec<u32> = ids.iter().map(|i| i + 1).collect();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let mut items = Vec::new();
+    let mut k = 0;
+    while k < sorted.len() {
+        let start = sorted[k];
+        while k + 1 < sorted.len() && sorted[k + 1] == sorted[k] + 1 {
+            k += 1;
+        }
+        items.push(if sorted[k] == start { start.to_string() } else { format!("{start}:{}", sorted[k]) });
+        k += 1;
+    }
+    let mut out = String::new();
+    let mut line = 0;
+    for item in items {
+        if line > 80 {
+            out.push_str(" &\n   ");
+            line = 0;
+        }
+        out.push(' ');
+        out.push_str(&item);
+        line += item.len() + 1;
+    }
+    out
+}
+
+/// A bond type of the deck: which style, on which edges.
+struct BondType {
+    comment: &'static str,
+    style: BondStyle,
+    edges: Vec<[u32; 2]>,
+}
+
+#[derive(Clone, Copy)]
+enum BondStyle {
+    Spring,
+    /// Viscosity with (γT, γC) variable names.
+    Viscosity(&'static str, &'static str),
+}
+
+/// One `variable NAME index VALUE # COMMENT` line.
+struct Variable {
+    name: String,
+    value: f64,
+    /// The value as written: shortest round-trip, or a plain integer for counts.
+    text: String,
+    comment: String,
+}
+
+/// Everything the three files are written from, decided once.
+struct Plan<'a> {
+    model: &'a Model,
+    terms: MembraneTerms,
+    two: bool,
+    bonds: Vec<BondType>,
+    /// The surface network's triangles (bilayer, or the one-component network): angle type 1.
+    triangles: &'a [[u32; 3]],
+    dihedrals: &'a [[u32; 4]],
+    /// Named parameters, in deck order.
+    variables: Vec<Variable>,
+    ghost: f64,
+}
+
+impl<'a> Plan<'a> {
+    fn new(model: &'a Model) -> Result<Plan<'a>, DeckError> {
+        let t = model.terms;
+        let m = &model.membrane;
+        let two = model.kind == CellKind::TwoComponent;
+        if m.cells.len() != 1 {
+            return Err(DeckError::Unsupported(format!("{} cells (the deck reports one cell's area and volume)", m.cells.len())));
+        }
+        let network = match &model.params {
+            CellParams::Two(p) => &p.cytoskeleton,
+            CellParams::One(p) => &p.network,
+        };
+        if network.repulsion != Repulsion::Power && (t.springs || t.area_repulsion) {
+            return Err(DeckError::Unsupported(
+                "a prestressed (WLC + C/A) cytoskeleton: bond_style rbc/wlcpow always adds the POW term".into(),
+            ));
+        }
+        if t.coupling_dissipative && !t.coupling_elastic && two {
+            return Err(DeckError::Unsupported(
+                "coupling friction without the elastic coupling: fix rbc/coupling needs kbs > 0".into(),
+            ));
+        }
+        let (springs_net, surface) = if two { (&m.cytoskeleton, &m.bilayer) } else { (&m.combined, &m.combined) };
+        let mut bonds = Vec::new();
+        if t.springs {
+            bonds.push(BondType {
+                comment: if two { "cytoskeleton springs" } else { "network springs" },
+                style: BondStyle::Spring,
+                edges: springs_net.edges.clone(),
+            });
+        }
+        if t.viscosity {
+            if two {
+                bonds.push(BondType {
+                    comment: "cytoskeleton viscosity",
+                    style: BondStyle::Viscosity("gammaT_s", "gammaC_s"),
+                    edges: m.cytoskeleton.edges.clone(),
+                });
+                bonds.push(BondType {
+                    comment: "bilayer viscosity",
+                    style: BondStyle::Viscosity("gammaT_b", "gammaC_b"),
+                    edges: m.bilayer.edges.clone(),
+                });
+            } else {
+                bonds.push(BondType {
+                    comment: "network viscosity",
+                    style: BondStyle::Viscosity("gammaT", "gammaC"),
+                    edges: m.combined.edges.clone(),
+                });
+            }
+        }
+        // Ghost atoms must cover a spring at full extension, the coupling's search patch (three
+        // bilayer edges around the search centre) and the pair cut-off, plus the skin.
+        let max_l0 = springs_net.edge_l0.iter().chain(&surface.edge_l0).fold(0.0f64, |a, &b| a.max(b));
+        let pair_cut = model.fluid.map_or(0.0, |f| f.cutoff);
+        let reach = (max_l0 / network.x0).max(4.0 * max_l0).max(pair_cut) + SKIN;
+        let ghost = (reach * 100.0).ceil() / 100.0;
+        let mut plan = Plan {
+            model,
+            terms: t,
+            two,
+            bonds,
+            triangles: &surface.triangles,
+            dihedrals: &surface.dihedrals,
+            variables: Vec::new(),
+            ghost,
+        };
+        plan.variables = plan.parameters();
+        Ok(plan)
+    }
+
+    fn energies(&self) -> Vec<EnergyTerm> {
+        let t = &self.terms;
+        let mut e = Vec::new();
+        let present = [
+            (t.springs, EnergyTerm::Springs),
+            (t.bending, EnergyTerm::Bending),
+            (t.local_area, EnergyTerm::LocalArea),
+            (self.global_ka().is_some(), EnergyTerm::GlobalArea),
+            (t.volume, EnergyTerm::Volume),
+            (self.two && t.coupling_elastic, EnergyTerm::Coupling),
+        ];
+        for (on, term) in present {
+            if on {
+                e.push(term);
+            }
+        }
+        e
+    }
+
+    /// ka of the global area term, where the model has one.
+    fn global_ka(&self) -> Option<f64> {
+        if !self.terms.global_area {
+            return None;
+        }
+        match &self.model.params {
+            CellParams::Two(_) => self.terms.bilayer_ka,
+            CellParams::One(p) => Some(p.ka),
+        }
+    }
+
+    fn kbt(&self) -> f64 {
+        self.model.params.kbt()
+    }
+
+    /// The deck's `variable` lines: every model parameter of the terms present.
+    fn parameters(&self) -> Vec<Variable> {
+        let model = self.model;
+        let u = &model.units;
+        let t = &self.terms;
+        let mut v: Vec<Variable> = Vec::new();
+        let mut add = |name: &str, value: f64, comment: String| {
+            // Counts, steps and seeds must reach LAMMPS as integers ("1e5" is no integer there).
+            let integer = matches!(name, "seed" | "n" | "steps" | "maxiter" | "thermo_every" | "dump_every");
+            let text = if integer { format!("{}", value as u64) } else { num(value) };
+            v.push(Variable { name: name.to_string(), value, text, comment })
+        };
+        let phys = |q: Quantity, x: f64, unit: &str, factor: f64| format!("{} {unit}", g(u.to_si(q, x) * factor));
+        add("kBT", self.kbt(), format!("thermal energy, kB T at {} °C", g(u.matched.temperature - ZERO_CELSIUS)));
+        add("seed", model.scene.seed as f64, "seed of every random force (DPD, viscosity, coupling)".into());
+        let network = match &model.params {
+            CellParams::Two(p) => &p.cytoskeleton,
+            CellParams::One(p) => &p.network,
+        };
+        if t.springs {
+            add("p", network.law.p, format!("persistence length, {}", phys(Quantity::Length, network.law.p, "nm", 1e9)));
+            add("x0", network.x0, "l0/lm of every spring".into());
+            add("n", network.law.n as f64, "exponent of the POW repulsion".into());
+        }
+        match &model.params {
+            CellParams::Two(p) => {
+                if t.bending {
+                    add("kb", p.kb, format!("bending coefficient 2 kc/√3, {}", phys(Quantity::Energy, p.kb, "J", 1.0)));
+                }
+                if t.local_area {
+                    add("kl", p.kl, "local area stiffness".into());
+                }
+                if let Some(ka) = self.global_ka() {
+                    add("ka", ka, "global area stiffness".into());
+                }
+                if t.volume {
+                    add("kv", p.kv, "volume stiffness".into());
+                }
+                if t.viscosity {
+                    for (suffix, visc, what) in [("s", &p.cytoskeleton_viscosity, "cytoskeleton"), ("b", &p.bilayer_viscosity, "bilayer")] {
+                        let eta = phys(Quantity::MembraneViscosity, visc.eta, "Pa·s·µm", 1e6);
+                        add(&format!("gammaT_{suffix}"), visc.gamma_t, format!("{what} viscosity γT (η = {eta})"));
+                        add(&format!("gammaC_{suffix}"), visc.gamma_c, format!("{what} viscosity γC"));
+                    }
+                }
+                if t.coupling_elastic {
+                    let c = &p.coupling;
+                    add("kbs", c.kbs, format!("coupling spring, {}", phys(Quantity::SpringConstant, c.kbs, "pN/µm", 1e6)));
+                    if t.coupling_breaking {
+                        add("sigma_bs", c.sigma_bs, format!("coupling strength, {}", phys(Quantity::Force, c.sigma_bs, "pN", 1e12)));
+                    }
+                    if t.coupling_dissipative {
+                        add("cbs", c.cbs, format!("coupling normal damping, {}", phys(Quantity::Friction, c.cbs, "pN·s/µm", 1e6)));
+                        add("fbs", c.fbs, format!("coupling tangential friction, {}", phys(Quantity::Friction, c.fbs, "pN·s/µm", 1e6)));
+                    }
+                }
+            }
+            CellParams::One(p) => {
+                if t.bending {
+                    add("kb", p.kb, format!("bending coefficient 2 kc/√3, {}", phys(Quantity::Energy, p.kb, "J", 1.0)));
+                }
+                if t.local_area {
+                    add("kd", p.kd, "local area stiffness".into());
+                }
+                if let Some(ka) = self.global_ka() {
+                    add("ka", ka, "global area stiffness".into());
+                }
+                if t.volume {
+                    add("kv", p.kv, "volume stiffness".into());
+                }
+                if t.viscosity {
+                    add("gammaT", p.viscosity.gamma_t, "membrane viscosity γT".into());
+                    add("gammaC", p.viscosity.gamma_c, "membrane viscosity γC".into());
+                }
+            }
+        }
+        if let Some(f) = model.fluid {
+            add("rho", f.density, "fluid number density".into());
+            add("rc", f.cutoff, "DPD cut-off".into());
+            add("s", f.s, "exponent of the DPD random weight".into());
+            add("a_fluid", f.repulsion, "DPD repulsion between fluid particles".into());
+            add("gamma_out", f.gamma_outer, "DPD friction of the plasma (outside)".into());
+            add("gamma_in", f.gamma_inner, "DPD friction of the cytosol (inside)".into());
+            add("gamma_io", 0.5 * (f.gamma_inner + f.gamma_outer), "DPD friction between cytosol and plasma".into());
+            add("gamma_mem", f.gamma_membrane, "DPD friction between fluid and membrane".into());
+        }
+        if let Some(w) = model.walls {
+            add("H", w.height, format!("channel height (walls at z = 0 and z = H), {}", phys(Quantity::Length, w.height, "µm", 1e6)));
+            if w.velocity_lo != 0.0 || w.velocity_hi != 0.0 {
+                add("u_lo", w.velocity_lo, format!("x velocity of the lower wall, {}", phys(Quantity::Velocity, w.velocity_lo, "µm/s", 1e6)));
+                add("u_hi", w.velocity_hi, format!("x velocity of the upper wall, {}", phys(Quantity::Velocity, w.velocity_hi, "µm/s", 1e6)));
+            }
+            if w.body_force != 0.0 {
+                add("g_x", w.body_force, "body force along x on every fluid particle (pressure gradient / density)".into());
+            }
+        }
+        match &model.protocol {
+            Protocol::Dynamics { dt, steps } => {
+                add("dt", *dt, format!("timestep, {}", phys(Quantity::Time, *dt, "µs", 1e6)));
+                add("steps", *steps as f64, "steps to run".into());
+            }
+            Protocol::QuasiStatic { stages, minimize } => {
+                add("min_dt", MIN_DT, "initial FIRE timestep".into());
+                add("etol", minimize.etol, "minimize: relative energy tolerance".into());
+                add("ftol", minimize.ftol, "minimize: largest force on an atom (min_modify norm max)".into());
+                add("maxiter", minimize.maxiter as f64, "minimize: iterations per stage".into());
+                for (k, stage) in stages.iter().enumerate() {
+                    match &model.load {
+                        Load::Patches { .. } => add(&format!("F{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label)),
+                        Load::Pipette { .. } => {
+                            add(&format!("vratio{}", k + 1), stage.volume_ratio, format!("stage {}: target V/V0", k + 1));
+                            add(&format!("dP{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label));
+                        }
+                        Load::None => {}
+                    }
+                }
+            }
+        }
+        add("thermo_every", model.scene.run.thermo_every as f64, "thermo output interval".into());
+        add("dump_every", model.scene.run.dump_every as f64, "trajectory frame interval (dynamic scenes)".into());
+        v
+    }
+
+    /// The variable holding exactly `value`, as `${name}`, or the number itself.
+    fn var(&self, value: f64, candidates: &[&str]) -> String {
+        candidates
+            .iter()
+            .find(|name| self.variables.iter().any(|v| v.name == **name && v.value == value))
+            .map_or_else(|| num(value), |name| format!("${{{name}}}"))
+    }
+
+    fn data_file(&self) -> String {
+        let model = self.model;
+        let s0 = &model.initial;
+        let n = s0.len();
+        let mut s = String::new();
+        let source = Path::new(&model.source).file_name().map_or(model.source.clone(), |f| f.to_string_lossy().into_owned());
+        writeln!(s, "LAMMPS data file of scene {} ({}), written by rbc gen; model units\n", model.scene.name, source).unwrap();
+        writeln!(s, "{n} atoms\n{} atom types", types::COUNT).unwrap();
+        let nbonds: usize = self.bonds.iter().map(|b| b.edges.len()).sum();
+        if nbonds > 0 {
+            writeln!(s, "{nbonds} bonds\n{} bond types", self.bonds.len()).unwrap();
+        }
+        writeln!(s, "{} angles\n1 angle types", self.triangles.len()).unwrap();
+        if self.terms.bending {
+            writeln!(s, "{} dihedrals\n1 dihedral types", self.dihedrals.len()).unwrap();
+        }
+        s.push('\n');
+        let (lo, hi) = (model.sim_box.lo(), model.sim_box.hi());
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            writeln!(s, "{} {} {axis}lo {axis}hi", num(lo[k]), num(hi[k])).unwrap();
+        }
+        s += "\nMasses\n\n";
+        for t in 0..types::COUNT {
+            writeln!(s, "{} {}  # {}", t + 1, num(MASS), types::NAMES[t as usize]).unwrap();
+        }
+        // Atoms in id order: the engine's ids are the LAMMPS ids minus one.
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&i| s0.ids[i]);
+        s += "\nAtoms # molecular\n\n";
+        for &i in &order {
+            let (x, im) = (s0.x[i], s0.images[i]);
+            writeln!(
+                s,
+                "{} {} {} {} {} {} {} {} {}",
+                s0.ids[i] + 1,
+                s0.molecules[i],
+                s0.types[i] + 1,
+                num(x.x),
+                num(x.y),
+                num(x.z),
+                im[0],
+                im[1],
+                im[2]
+            )
+            .unwrap();
+        }
+        s += "\nVelocities\n\n";
+        for &i in &order {
+            let v = s0.v[i];
+            writeln!(s, "{} {} {} {}", s0.ids[i] + 1, num(v.x), num(v.y), num(v.z)).unwrap();
+        }
+        if nbonds > 0 {
+            s += "\nBonds\n\n";
+            let mut k = 0;
+            for (t, b) in self.bonds.iter().enumerate() {
+                for e in &b.edges {
+                    k += 1;
+                    writeln!(s, "{k} {} {} {}", t + 1, e[0] + 1, e[1] + 1).unwrap();
+                }
+            }
+        }
+        s += "\nAngles\n\n";
+        for (k, tri) in self.triangles.iter().enumerate() {
+            writeln!(s, "{} 1 {} {} {}", k + 1, tri[0] + 1, tri[1] + 1, tri[2] + 1).unwrap();
+        }
+        if self.terms.bending {
+            s += "\nDihedrals\n\n";
+            for (k, d) in self.dihedrals.iter().enumerate() {
+                writeln!(s, "{} 1 {} {} {} {}", k + 1, d[0] + 1, d[1] + 1, d[2] + 1, d[3] + 1).unwrap();
+            }
+        }
+        // Reference (stress-free) positions: each cell's mesh in its own frame, so that every
+        // l0, A0 and V0 is computed from the very numbers the native engine uses.
+        s += "\nrbc_xref\n\n";
+        let m = &model.membrane;
+        for &i in &order {
+            let id = s0.ids[i] as usize;
+            match m.particle_cell.get(id) {
+                Some(&c) => {
+                    let cell = &m.cells[c as usize];
+                    let vertex = (id - cell.first as usize) % cell.nv as usize;
+                    let p = model.shape.mesh.vertices[vertex];
+                    writeln!(s, "{} {} {} {}", id + 1, num(p.x), num(p.y), num(p.z)).unwrap();
+                }
+                None => writeln!(s, "{} 0 0 0", id + 1).unwrap(),
+            }
+        }
+        if self.coupling() {
+            s += "\nrbc_link\n\n";
+            let mut partner = vec![0u32; n];
+            for &[cyto, bilayer] in &m.coupling.pairs {
+                partner[cyto as usize] = bilayer + 1;
+            }
+            for &i in &order {
+                let id = s0.ids[i] as usize;
+                writeln!(s, "{} {} 0 0", id + 1, partner.get(id).copied().unwrap_or(0)).unwrap();
+            }
+        }
+        s
+    }
+
+    /// The stiffness keywords of `fix rbc/volume`: `kv 0` when neither global term is present,
+    /// so that the fix still reports the cell's area and volume.
+    fn volume_keywords(&self) -> String {
+        let ka = if self.global_ka().is_some() { " ka ${ka}" } else { "" };
+        let kv = if self.terms.volume { " kv ${kv}" } else { " kv 0" };
+        format!("{ka}{kv}")
+    }
+
+    fn coupling(&self) -> bool {
+        self.two && self.terms.coupling_elastic
+    }
+
+    fn terms_line(&self) -> (Vec<&'static str>, Vec<&'static str>) {
+        let t = &self.terms;
+        let all = [
+            (t.springs, "springs"),
+            (t.bending, "bending"),
+            (t.local_area, "local area"),
+            (self.global_ka().is_some(), "global area"),
+            (t.volume, "volume"),
+            (self.coupling(), "coupling (elastic)"),
+            (self.coupling() && t.coupling_breaking, "coupling breaking"),
+            (self.coupling() && t.coupling_dissipative, "coupling friction"),
+            (t.viscosity, "membrane viscosity"),
+        ];
+        let on = all.iter().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
+        let off = all.iter().filter(|(b, _)| !*b).map(|(_, n)| *n).collect();
+        (on, off)
+    }
+
+    fn input(&self, options: &DeckOptions) -> String {
+        let model = self.model;
+        let name = &model.scene.name;
+        let mut s = String::new();
+        let w = &mut s;
+        let description = if model.scene.description.is_empty() { String::new() } else { format!(": {}", model.scene.description) };
+        writeln!(w, "# Scene {name}{description}.").unwrap();
+        writeln!(w, "# Written by `rbc gen` from {}; every number is in model units (params.md", source_name(model)).unwrap();
+        writeln!(w, "# gives each one's physical value and formula).").unwrap();
+        writeln!(w, "#").unwrap();
+        writeln!(w, "# Run from this folder with the rbc plugin (librbc_lammps_plugin.so, docs/lammps.md):").unwrap();
+        writeln!(w, "#   lmp -var plugin /path/to/librbc_lammps_plugin.so -in in.{name}").unwrap();
+        writeln!(w, "# or put its folder on LAMMPS_PLUGIN_PATH (LAMMPS then loads it at start-up and the").unwrap();
+        writeln!(w, "# `plugin load` below only logs that it found nothing more to load): lmp -in in.{name}").unwrap();
+        writeln!(w, "# Any parameter below can be overridden the same way: lmp -var steps 1000 ...").unwrap();
+        let (on, off) = self.terms_line();
+        writeln!(w, "#").unwrap();
+        writeln!(w, "# Membrane terms present: {}.", on.join(", ")).unwrap();
+        writeln!(w, "# Left out (independent of this experiment in Table S1, or not in the model): {}.", if off.is_empty() { "none".to_string() } else { off.join(", ") }).unwrap();
+        writeln!(w, "# Fluid: {}.", if model.fluid.is_some() { "DPD solvent (pair_style rbc/dpd)" } else { "none (membrane only, no pair style)" }).unwrap();
+        if options.setup_only {
+            writeln!(w, "# Setup only: the initial state is evaluated (run 0) and the protocol is left out.").unwrap();
+        }
+        w.push('\n');
+        w.push_str("variable        plugin index librbc_lammps_plugin.so\n");
+        w.push_str("plugin          load ${plugin}\n\n");
+
+        w.push_str("# ---- parameters (index variables: `lmp -var NAME VALUE` overrides any of them)\n");
+        for v in &self.variables {
+            let text = match (v.name.as_str(), options.steps, &model.protocol) {
+                ("steps", Some(steps), _) => steps.to_string(),
+                ("maxiter", Some(steps), Protocol::QuasiStatic { minimize, .. }) => steps.min(minimize.maxiter).to_string(),
+                _ => v.text.clone(),
+            };
+            writeln!(w, "variable        {:<13} index {text:<24} # {}", v.name, v.comment).unwrap();
+        }
+        writeln!(w, "variable        {:<13} index {:<24} # ghost-atom cut-off: max(lm, 4 l0, rc) + skin", "ghost", num(self.ghost)).unwrap();
+        w.push('\n');
+
+        w.push_str("# ---- system\n");
+        w.push_str("units           lj\n");
+        w.push_str("atom_style      molecular\n");
+        let periodic = model.sim_box.periodic().map(|p| if p { "p" } else { "f" });
+        writeln!(w, "boundary        {} {} {}", periodic[0], periodic[1], periodic[2]).unwrap();
+        w.push_str("comm_modify     vel yes cutoff ${ghost}\n");
+        writeln!(w, "neighbor        {} bin", num(SKIN)).unwrap();
+        w.push_str("neigh_modify    delay 0 every 1 check yes\n");
+        w.push_str(match model.protocol {
+            Protocol::Dynamics { .. } => "timestep        ${dt}\n",
+            Protocol::QuasiStatic { .. } => "timestep        ${min_dt}                   # FIRE's initial step\n",
+        });
+        w.push_str("# reference (stress-free) positions: every l0, A0 and V0 comes from them\n");
+        w.push_str("fix             rbc_xref all property/atom d2_rbc_xref 3 ghost yes\n");
+        if self.coupling() {
+            w.push_str("# bilayer-cytoskeleton connections: partner, search centre, broken flag\n");
+            w.push_str("fix             rbc_link all property/atom i_rbc_partner i_rbc_centre i_rbc_broken\n");
+            writeln!(w, "read_data       {name}.data fix rbc_xref NULL rbc_xref fix rbc_link NULL rbc_link").unwrap();
+        } else {
+            writeln!(w, "read_data       {name}.data fix rbc_xref NULL rbc_xref").unwrap();
+        }
+        w.push('\n');
+        w.push_str("# ---- groups (atom types: 1 bilayer, 2 cytoskeleton, 3 cytosol, 4 plasma, 5 wall)\n");
+        w.push_str("group           membrane type 1 2\n");
+        w.push_str("group           bilayer type 1\n");
+        if self.two {
+            w.push_str("group           cytoskeleton type 2\n");
+        }
+        w.push_str("group           fluid type 3 4\n");
+        w.push_str("group           wall type 5\n");
+        if model.fixed.is_empty() {
+            w.push_str("group           held empty\n");
+        } else {
+            writeln!(w, "# held vertices ({} atoms: adhesion or attachment)", model.fixed.len()).unwrap();
+            writeln!(w, "group           held id{}", id_ranges(&model.fixed)).unwrap();
+        }
+        w.push_str("group           mobile subtract all held wall\n");
+        if let Load::Patches { minus, plus } = &model.load {
+            writeln!(w, "# bead contact patches at the ends of the x axis ({} and {} bilayer vertices)", minus.len(), plus.len()).unwrap();
+            writeln!(w, "group           patch_minus id{}", id_ranges(minus)).unwrap();
+            writeln!(w, "group           patch_plus id{}", id_ranges(plus)).unwrap();
+        }
+        w.push('\n');
+
+        self.styles(w);
+        self.walls(w);
+        self.output(w);
+
+        w.push_str("# ---- the initial state: every force and energy at step 0\n");
+        w.push_str("run             0\n");
+        if !options.setup_only {
+            w.push('\n');
+            self.protocol(w);
+        }
+        s
+    }
+
+    fn styles(&self, w: &mut String) {
+        let model = self.model;
+        let t = &self.terms;
+        w.push_str("# ---- membrane styles (docs/styles/*.md)\n");
+        let spring = self.bonds.iter().any(|b| matches!(b.style, BondStyle::Spring));
+        let visc = self.bonds.iter().any(|b| matches!(b.style, BondStyle::Viscosity(..)));
+        match (spring, visc) {
+            (true, true) => w.push_str("bond_style      hybrid rbc/wlcpow rbc/visc ${seed}\n"),
+            (true, false) => w.push_str("bond_style      rbc/wlcpow\n"),
+            (false, true) => w.push_str("bond_style      rbc/visc ${seed}\n"),
+            (false, false) => {}
+        }
+        for (k, b) in self.bonds.iter().enumerate() {
+            let prefix = |style: &str| if spring && visc { format!("{style} ") } else { String::new() };
+            let coeffs = match b.style {
+                BondStyle::Spring => format!("{}${{kBT}} ${{p}} ${{x0}} ${{n}}", prefix("rbc/wlcpow")),
+                BondStyle::Viscosity(gt, gc) => format!("{}${{{gt}}} ${{{gc}}} ${{kBT}}", prefix("rbc/visc")),
+            };
+            writeln!(w, "bond_coeff      {} {coeffs:<40} # {}", k + 1, b.comment).unwrap();
+        }
+        let kl_name = if self.two { "kl" } else { "kd" };
+        if t.local_area {
+            w.push_str("angle_style     rbc/area\n");
+            writeln!(w, "angle_coeff     1 ${{{kl_name}}} 0                             # surface triangles: local area").unwrap();
+        } else {
+            w.push_str("angle_style     zero\n");
+            w.push_str("angle_coeff     1                                    # surface triangles (for the fixes only)\n");
+        }
+        if t.bending {
+            w.push_str("dihedral_style  rbc/bending\n");
+            w.push_str("dihedral_coeff  1 ${kb} 0\n");
+        }
+        let volume = self.volume_keywords();
+        writeln!(w, "# cell area and volume (A, V in f_shape[1][2], [1][4]); its energy is {}", if t.volume || self.global_ka().is_some() { "the global terms" } else { "zero (diagnostics only)" }).unwrap();
+        writeln!(w, "fix             shape bilayer rbc/volume 1{volume}").unwrap();
+        if self.coupling() {
+            let mut line = String::from("fix             link cytoskeleton rbc/coupling angle_type 1 kbs ${kbs}");
+            if t.coupling_breaking {
+                line += " sigma_bs ${sigma_bs}";
+            }
+            line += match t.coupling_reaction {
+                Reaction::Exact => " reaction exact",
+                Reaction::OneThird => " reaction one_third",
+            };
+            if t.coupling_dissipative {
+                line += " thermostat ${kBT} ${cbs} ${fbs} ${seed}";
+            }
+            writeln!(w, "{line}").unwrap();
+            w.push_str("fix_modify      link energy yes\n");
+        }
+        if model.fluid.is_some() {
+            w.push_str("\n# ---- DPD fluid: plasma outside, cytosol inside, friction with the membrane\n");
+            w.push_str("pair_style      rbc/dpd ${kBT} ${rc} ${seed}\n");
+            for i in 0..types::COUNT as usize {
+                for j in i..types::COUNT as usize {
+                    let c = model.dpd.pair(i, j).coeffs();
+                    let a = self.var(c.a, &["a_fluid"]);
+                    let gamma = self.var(c.gamma, &["gamma_out", "gamma_in", "gamma_io", "gamma_mem"]);
+                    writeln!(
+                        w,
+                        "pair_coeff      {} {} {a} {gamma} {} {}{}",
+                        i + 1,
+                        j + 1,
+                        self.var(c.rc, &["rc"]),
+                        self.var(c.s, &["s"]),
+                        if c.a == 0.0 && c.gamma == 0.0 { "   # inert" } else { "" }
+                    )
+                    .unwrap();
+                }
+            }
+        }
+        w.push('\n');
+    }
+
+    fn walls(&self, w: &mut String) {
+        let Some(walls) = self.model.walls else {
+            return;
+        };
+        w.push_str("# ---- walls at z = 0 and z = H, frozen wall particles beyond them\n");
+        w.push_str("# MISSING: fix rbc/wall (no-slip bounce-back of the fluid at z = 0 and z = H) is not in the\n");
+        w.push_str("#          plugin yet; without it fluid particles can leave the channel in long runs.\n");
+        if walls.velocity_lo != 0.0 || walls.velocity_hi != 0.0 {
+            w.push_str("region          below block INF INF INF INF INF 0 units box\n");
+            w.push_str("region          above block INF INF INF INF ${H} INF units box\n");
+            w.push_str("group           wall_lo_region region below\n");
+            w.push_str("group           wall_hi_region region above\n");
+            w.push_str("group           wall_lo intersect wall wall_lo_region\n");
+            w.push_str("group           wall_hi intersect wall wall_hi_region\n");
+            w.push_str("fix             move_lo wall_lo move linear ${u_lo} 0 0\n");
+            w.push_str("fix             move_hi wall_hi move linear ${u_hi} 0 0\n");
+        }
+        if walls.body_force != 0.0 {
+            w.push_str("fix             flow fluid addforce ${g_x} 0 0            # pressure-driven flow\n");
+        }
+        w.push_str("# MISSING: fix rbc/bounce (fluid particles bounced back at the membrane) is not in the plugin yet.\n");
+        w.push('\n');
+    }
+
+    fn output(&self, w: &mut String) {
+        let model = self.model;
+        w.push_str("# ---- output: energies by term (model energy units), the cell's area and volume\n");
+        let mut cols = vec!["step".to_string(), "temp".into(), "pe".into()];
+        let mut names = Vec::new();
+        for e in self.energies() {
+            cols.push(e.keyword().into());
+            names.push((e.keyword(), e.column()));
+        }
+        if self.coupling() {
+            cols.push("f_link[1]".into());
+            names.push(("f_link[1]", "broken"));
+        }
+        if let Load::Patches { .. } = model.load {
+            cols.push("f_pull_plus".into());
+            cols.push("f_pull_minus".into());
+            names.push(("f_pull_plus", "E_load_plus"));
+            names.push(("f_pull_minus", "E_load_minus"));
+        }
+        cols.push("f_shape[1][2]".into());
+        cols.push("f_shape[1][4]".into());
+        names.push(("f_shape[1][2]", AREA_COLUMN));
+        names.push(("f_shape[1][4]", VOLUME_COLUMN));
+        if let Load::Patches { .. } = model.load {
+            // Thermo columns must exist from the first run: the loads start at zero.
+            w.push_str("fix             pull_plus patch_plus addforce 0 0 0\n");
+            w.push_str("fix             pull_minus patch_minus addforce 0 0 0\n");
+        }
+        writeln!(w, "thermo_style    custom {}", cols.join(" ")).unwrap();
+        w.push_str("thermo_modify   norm no format float %.15g\n");
+        for (keyword, column) in names {
+            writeln!(w, "thermo_modify   colname {keyword} {column}").unwrap();
+        }
+        w.push_str("thermo          ${thermo_every}\n");
+        if let Protocol::Dynamics { .. } = model.protocol {
+            writeln!(w, "dump            traj membrane custom ${{dump_every}} {}.lammpstrj id mol type x y z ix iy iz vx vy vz", model.scene.name).unwrap();
+            w.push_str("dump_modify     traj sort id\n");
+        }
+        w.push('\n');
+    }
+
+    fn protocol(&self, w: &mut String) {
+        let model = self.model;
+        let name = &model.scene.name;
+        match &model.protocol {
+            Protocol::Dynamics { .. } => {
+                w.push_str("# ---- dynamics: velocity Verlet; the DPD pairs and the membrane's own dissipative terms\n");
+                w.push_str("#      thermostat the system. Held vertices and wall particles are not integrated.\n");
+                w.push_str("fix             integrate mobile nve\n");
+                w.push_str("run             ${steps}\n");
+            }
+            Protocol::QuasiStatic { stages, .. } => {
+                w.push_str("# ---- quasi-static: one FIRE minimisation per stage, one trajectory frame after each\n");
+                w.push_str("min_style       fire\n");
+                w.push_str("min_modify      norm max\n");
+                if !model.fixed.is_empty() {
+                    w.push_str("fix             hold held setforce 0 0 0\n");
+                }
+                for (k, stage) in stages.iter().enumerate() {
+                    let n = k + 1;
+                    writeln!(w, "\n# stage {n} of {}: {}", stages.len(), stage.label).unwrap();
+                    self.stage_load(w, n);
+                    w.push_str("minimize        ${etol} ${ftol} ${maxiter} ${maxiter}\n");
+                    let append = if k == 0 { "" } else { " modify append yes" };
+                    writeln!(w, "write_dump      membrane custom {name}.lammpstrj id mol type x y z ix iy iz{append}").unwrap();
+                }
+            }
+        }
+    }
+
+    fn stage_load(&self, w: &mut String, n: usize) {
+        match &self.model.load {
+            Load::Patches { .. } => {
+                w.push_str("# the total force on each patch, spread evenly over its atoms\n");
+                writeln!(w, "fix             pull_plus patch_plus addforce $(v_F{n}/count(patch_plus)) 0 0").unwrap();
+                writeln!(w, "fix             pull_minus patch_minus addforce $(-v_F{n}/count(patch_minus)) 0 0").unwrap();
+                w.push_str("fix_modify      pull_plus energy yes\n");
+                w.push_str("fix_modify      pull_minus energy yes\n");
+            }
+            Load::Pipette { mouth, radius, .. } => {
+                w.push_str("# the swelling target: fix rbc/volume redefined with the stage's V/V0\n");
+                writeln!(w, "fix             shape bilayer rbc/volume 1{} vratio ${{vratio{n}}}", self.volume_keywords()).unwrap();
+                writeln!(
+                    w,
+                    "# MISSING: fix rbc/pipette (suction ${{dP{n}}} into a pipette of radius {} with its mouth at\n#          ({}, {}, {})) is not in the plugin yet; this stage relaxes the cell without it.",
+                    num(*radius),
+                    num(mouth.x),
+                    num(mouth.y),
+                    num(mouth.z)
+                )
+                .unwrap();
+            }
+            Load::None => {}
+        }
+    }
+
+    /// params.md: each parameter's physical value, model value and formula.
+    fn params_report(&self) -> String {
+        let model = self.model;
+        let u = &model.units;
+        let m = &u.matched;
+        let mut s = String::new();
+        let w = &mut s;
+        writeln!(w, "# Parameters of scene `{}`\n", model.scene.name).unwrap();
+        writeln!(w, "Written by `rbc gen` from {}. The deck `in.{}` uses the model values; `rbc params` and", source_name(model), model.scene.name).unwrap();
+        w.push_str("`rbc units` derive the same numbers (docs/params.md, docs/units.md).\n\n");
+        w.push_str("## Units (eqs. S19–S27)\n\n");
+        w.push_str("| matched | model | physical |\n|---|---|---|\n");
+        writeln!(w, "| cell diameter D0 | {} | {} µm |", g(m.diameter_model), g(m.diameter_si * 1e6)).unwrap();
+        writeln!(w, "| shear modulus µ | {} | {} µN/m |", g(m.shear_modulus_model), g(m.shear_modulus_si * 1e6)).unwrap();
+        writeln!(w, "| viscosity η | {} | {} mPa·s |", g(m.viscosity_model), g(m.viscosity_si * 1e3)).unwrap();
+        writeln!(w, "| temperature | kBT = {} | {} °C |\n", g(u.kbt_model), g(m.temperature - ZERO_CELSIUS)).unwrap();
+        w.push_str("| quantity | 1 model unit = | formula |\n|---|---|---|\n");
+        for q in Quantity::ALL {
+            writeln!(w, "| {} | {} {} | {} |", q.name(), g(u.scale(q)), q.si_unit(), q.formula()).unwrap();
+        }
+        w.push_str("\n## Cell\n\n");
+        let nv = model.shape.nv();
+        writeln!(w, "{} cell, Nv = {nv} vertices per network, {} triangles, {} edges; reference area {} and volume {} (model units).\n",
+            match model.kind { CellKind::TwoComponent => "Two-component", CellKind::OneComponent => "One-component" },
+            model.shape.mesh.triangles.len(), model.shape.topology.edges.len(), g(model.shape.area), g(model.shape.volume)).unwrap();
+        w.push_str("| parameter | model | physical | formula |\n|---|---|---|---|\n");
+        let row = |w: &mut String, name: &str, model_value: f64, q: Option<(Quantity, &str, f64)>, formula: &str| {
+            let physical = q.map_or(String::new(), |(q, unit, factor)| format!("{} {unit}", g(u.to_si(q, model_value) * factor)));
+            writeln!(w, "| {name} | {} | {physical} | {formula} |", g(model_value)).unwrap();
+        };
+        let network = match &model.params {
+            CellParams::Two(p) => &p.cytoskeleton,
+            CellParams::One(p) => &p.network,
+        };
+        row(w, "kBT", self.kbt(), Some((Quantity::Energy, "J", 1.0)), "kB T / E' (S22)");
+        row(w, "mean l0", network.mean_l0, Some((Quantity::Length, "µm", 1e6)), "mean edge of the mesh");
+        row(w, "µ0", network.shear_modulus, Some((Quantity::Tension, "µN/m", 1e6)), "µs / µ'");
+        row(w, "x0", network.x0, None, "l0/lm of every spring");
+        row(w, "p", network.law.p, Some((Quantity::Length, "nm", 1e9)), "√3 kBT [x0/(2(1-x0)³) + x0 + n W(x0)] / (4 l0 µ0), W(x) = 1/(4(1-x)²) - 1/4 + x");
+        row(w, "n", network.law.n as f64, None, "POW exponent (S6); kp = l0^n (kBT/p) W(x0) per spring, force-free at l0");
+        match &model.params {
+            CellParams::Two(p) => {
+                row(w, "kb", p.kb, Some((Quantity::Energy, "J", 1.0)), "2 kc/√3 (S8)");
+                row(w, "kl", p.kl, Some((Quantity::Tension, "N/m", 1.0)), "Σ kl (A - A0)²/(2 A0) (S9)");
+                row(w, "kv", p.kv, Some((Quantity::Pressure, "Pa", 1.0)), "kv (V - V0)²/(2 V0) (S9)");
+                for (what, v) in [("cytoskeleton", &p.cytoskeleton_viscosity), ("bilayer", &p.bilayer_viscosity)] {
+                    row(w, &format!("η {what}"), v.eta, Some((Quantity::MembraneViscosity, "Pa·s·µm", 1e6)), "2-D viscosity / (η' r')");
+                    row(w, &format!("γT {what}"), v.gamma_t, Some((Quantity::Friction, "pN·s/µm", 1e6)), "η / (√3 (1 + r/4)), r = γC/γT (S18)");
+                    row(w, &format!("γC {what}"), v.gamma_c, Some((Quantity::Friction, "pN·s/µm", 1e6)), "r γT");
+                }
+                let c = &p.coupling;
+                row(w, "kbs", c.kbs, Some((Quantity::SpringConstant, "pN/µm", 1e6)), "k_bs / (N'/r'), per connection");
+                row(w, "cbs", c.cbs, Some((Quantity::Friction, "pN·s/µm", 1e6)), "c_bs / (N'τ'/r')");
+                row(w, "fbs", c.fbs, Some((Quantity::Friction, "pN·s/µm", 1e6)), "f_bs / (N'τ'/r')");
+                row(w, "σbs", c.sigma_bs, Some((Quantity::Force, "pN", 1e12)), "σ_bs / N'");
+            }
+            CellParams::One(p) => {
+                row(w, "kb", p.kb, Some((Quantity::Energy, "J", 1.0)), "2 kc/√3 (S8)");
+                row(w, "kd", p.kd, Some((Quantity::Tension, "N/m", 1.0)), "Σ kd (A - A0)²/(2 A0)");
+                row(w, "ka", p.ka, Some((Quantity::Tension, "N/m", 1.0)), "ka (A - A0)²/(2 A0)");
+                row(w, "kv", p.kv, Some((Quantity::Pressure, "Pa", 1.0)), "kv (V - V0)²/(2 V0)");
+                row(w, "η", p.viscosity.eta, Some((Quantity::MembraneViscosity, "Pa·s·µm", 1e6)), "2-D viscosity / (η' r')");
+                row(w, "γT", p.viscosity.gamma_t, Some((Quantity::Friction, "pN·s/µm", 1e6)), "η / (√3 (1 + r/4)) (S18)");
+                row(w, "γC", p.viscosity.gamma_c, Some((Quantity::Friction, "pN·s/µm", 1e6)), "r γT");
+            }
+        }
+        let (on, off) = self.terms_line();
+        writeln!(w, "\nTerms in the deck: {}. Left out: {}.", on.join(", "), if off.is_empty() { "none".into() } else { off.join(", ") }).unwrap();
+        if let Some(f) = model.fluid {
+            w.push_str("\n## Fluid (DPD, model units)\n\n| parameter | model |\n|---|---|\n");
+            for (name, value) in [("density ρ", f.density), ("repulsion a", f.repulsion), ("γ plasma", f.gamma_outer), ("γ cytosol", f.gamma_inner), ("γ fluid–membrane", f.gamma_membrane), ("random weight exponent s", f.s), ("cut-off rc", f.cutoff)] {
+                writeln!(w, "| {name} | {} |", g(value)).unwrap();
+            }
+            w.push_str("\nThe fluid's viscosity in physical units follows from `rbc viscosity` (docs/viscosity.md).\n");
+        }
+        w.push_str("\n## Box, walls, loads, run\n\n");
+        let (lo, hi) = (model.sim_box.lo(), model.sim_box.hi());
+        let per_um = model.per_um();
+        writeln!(w, "- box from ({}, {}, {}) to ({}, {}, {}) model lengths ({} × {} × {} µm), {} particles ({} membrane)",
+            g(lo.x), g(lo.y), g(lo.z), g(hi.x), g(hi.y), g(hi.z),
+            g((hi.x - lo.x) / per_um), g((hi.y - lo.y) / per_um), g((hi.z - lo.z) / per_um), model.initial.len(), model.nmembrane()).unwrap();
+        if let Some(wl) = model.walls {
+            writeln!(w, "- walls at z = 0 and z = {} (frozen layers {} deep), velocities {} and {} ({} and {} µm/s), body force {}",
+                g(wl.height), g(wl.layer), g(wl.velocity_lo), g(wl.velocity_hi),
+                g(u.to_si(Quantity::Velocity, wl.velocity_lo) * 1e6), g(u.to_si(Quantity::Velocity, wl.velocity_hi) * 1e6), g(wl.body_force)).unwrap();
+        }
+        if !model.fixed.is_empty() {
+            writeln!(w, "- {} membrane particles held fixed", model.fixed.len()).unwrap();
+        }
+        match &model.protocol {
+            Protocol::Dynamics { dt, steps } => {
+                writeln!(w, "- dynamics: dt = {} ({} µs), {steps} steps ({} ms)", g(*dt), g(u.to_si(Quantity::Time, *dt) * 1e6), g(u.to_si(Quantity::Time, *dt * *steps as f64) * 1e3)).unwrap();
+            }
+            Protocol::QuasiStatic { stages, minimize } => {
+                writeln!(w, "- quasi-static: FIRE, etol {}, ftol {} ({} pN), at most {} iterations per stage", g(minimize.etol), g(minimize.ftol), g(u.to_si(Quantity::Force, minimize.ftol) * 1e12), minimize.maxiter).unwrap();
+                w.push_str("\n| stage | label | V/V0 | load (model) | load (physical) |\n|---|---|---|---|---|\n");
+                let unit = match model.load {
+                    Load::Patches { .. } => "pN",
+                    Load::Pipette { .. } => "Pa",
+                    Load::None => "",
+                };
+                for (k, st) in stages.iter().enumerate() {
+                    writeln!(w, "| {} | {} | {} | {} | {} {unit} |", k + 1, st.label, g(st.volume_ratio), g(st.load), g(st.load_physical)).unwrap();
+                }
+            }
+        }
+        s
+    }
+}
+
+/// Where the scene came from, without a folder path (decks must not depend on where they were
+/// generated).
+fn source_name(model: &Model) -> String {
+    match Path::new(&model.source).file_name() {
+        Some(f) if !model.source.starts_with("builtin:") => f.to_string_lossy().into_owned(),
+        _ => model.source.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip_and_stay_short() {
+        for x in [0.0, 1.0, -2.5, 1e-20, 123456789.0, 0.1 + 0.2, 1.0 / 3.0, 6.02e23, f64::MIN_POSITIVE] {
+            let text = num(x);
+            assert_eq!(text.parse::<f64>().unwrap().to_bits(), x.to_bits(), "{x} as {text}");
+            assert!(text.len() <= format!("{x}").len());
+        }
+        assert_eq!(num(1e-20), "1e-20");
+        assert_eq!(num(0.5), "0.5");
+    }
+
+    #[test]
+    fn id_ranges_compress_runs() {
+        assert_eq!(id_ranges(&[0, 1, 2, 4, 9, 10]), " 1:3 5 10:11");
+        let long: Vec<u32> = (0..200).step_by(2).collect();
+        let text = id_ranges(&long);
+        assert!(text.contains("&\n"), "long lists are continued: {text}");
+        let ids: Vec<u32> = text.split_whitespace().filter(|t| *t != "&").map(|t| t.parse().unwrap()).collect();
+        assert_eq!(ids, long.iter().map(|i| i + 1).collect::<Vec<_>>());
+    }
+}
