@@ -15,6 +15,7 @@
 //! - [`walls`]: planar walls (bounce-back, frozen layers, sliding) and body forces.
 //! - [`flow`]: velocity and density profiles, fits, the reverse-Poiseuille viscosity.
 //! - [`minimize`]: FIRE energy minimisation for quasi-static scenes.
+//! - [`loads`]: the micropipette and optical-tweezers loads of those scenes.
 
 pub mod boxes;
 pub mod flow;
@@ -28,6 +29,7 @@ pub mod fill;
 pub mod bounce;
 pub mod walls;
 pub mod minimize;
+pub mod loads;
 
 pub use boxes::SimBox;
 pub use integrate::Integrator;

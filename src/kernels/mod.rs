@@ -21,6 +21,8 @@ pub mod area;
 pub mod volume;
 pub mod repulsion;
 pub mod coupling;
+pub mod pipette;
+pub mod patch;
 
 use crate::geom::Vec3;
 use thiserror::Error;
