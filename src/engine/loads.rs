@@ -98,9 +98,11 @@ pub struct PipetteLoad {
     pipette: Pipette,
     contact: Contact,
     id_offset: u32,
-    /// Outward bilayer triangles and their distinct vertices, membrane ids.
+    /// Outward bilayer triangles (suction) and the contact vertices, membrane ids.
     triangles: Vec<[u32; 3]>,
     vertices: Vec<u32>,
+    /// Every vertex either acts on, in increasing id.
+    touched: Vec<u32>,
     index: Vec<u32>,
     x: Vec<Vec3>,
     f: Vec<Vec3>,
@@ -108,25 +110,38 @@ pub struct PipetteLoad {
 }
 
 impl PipetteLoad {
-    /// The pipette on the outward `triangles` (membrane ids; engine id = `id_offset + id`),
-    /// with the contact on all their vertices and suction `dp0`.
-    pub fn new(pipette: Pipette, contact: Contact, dp0: f64, triangles: Vec<[u32; 3]>, id_offset: u32) -> Result<PipetteLoad, EngineError> {
-        if triangles.is_empty() {
-            return Err(EngineError::BadParameter("pipette: no bilayer triangles to act on".into()));
+    /// The pipette with the contact on `vertices` and suction `dp0` on the outward
+    /// `triangles` (membrane ids; engine id = `id_offset + id`).
+    pub fn new(
+        pipette: Pipette,
+        contact: Contact,
+        dp0: f64,
+        vertices: Vec<u32>,
+        triangles: Vec<[u32; 3]>,
+        id_offset: u32,
+    ) -> Result<PipetteLoad, EngineError> {
+        let mut sorted = vertices.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        if sorted.len() != vertices.len() {
+            return Err(EngineError::BadParameter("pipette: the contact vertices must be distinct".into()));
         }
-        let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
-        vertices.sort_unstable();
-        vertices.dedup();
-        let n = *vertices.last().unwrap() as usize + 1;
+        let Some(n) = vertices.iter().chain(triangles.iter().flatten()).max().map(|&m| m as usize + 1) else {
+            return Err(EngineError::BadParameter("pipette: no vertices or triangles to act on".into()));
+        };
         if id_offset as u64 + n as u64 > u32::MAX as u64 {
             return Err(EngineError::BadParameter(format!("pipette: membrane ids up to {n} from id {id_offset} overflow u32")));
         }
+        let mut touched: Vec<u32> = sorted.iter().chain(triangles.iter().flatten()).copied().collect();
+        touched.sort_unstable();
+        touched.dedup();
         let load = PipetteLoad {
             pipette,
             contact,
             id_offset,
             triangles,
             vertices,
+            touched,
             index: Vec::new(),
             x: vec![Vec3::zeros(); n],
             f: vec![Vec3::zeros(); n],
@@ -137,10 +152,14 @@ impl PipetteLoad {
     }
 
     /// The pipette on every cell's bilayer (two-component cells) or single network
-    /// (one-component cells) of `membrane`.
+    /// (one-component cells) of `membrane`: contact on all their vertices, suction on all
+    /// their triangles.
     pub fn for_membrane(membrane: &Membrane, id_offset: u32, pipette: Pipette, contact: Contact, dp0: f64) -> Result<PipetteLoad, EngineError> {
-        let triangles = membrane.bilayer.triangles.iter().chain(&membrane.combined.triangles).copied().collect();
-        PipetteLoad::new(pipette, contact, dp0, triangles, id_offset)
+        let triangles: Vec<[u32; 3]> = membrane.bilayer.triangles.iter().chain(&membrane.combined.triangles).copied().collect();
+        let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        PipetteLoad::new(pipette, contact, dp0, vertices, triangles, id_offset)
     }
 
     pub fn handle(&self) -> PipetteHandle {
@@ -158,17 +177,17 @@ impl Contribution for PipetteLoad {
     }
 
     fn add_forces(&mut self, ctx: &ForceContext, f: &mut [Vec3]) -> Result<Tally, EngineError> {
-        gather_positions(ctx, &self.index, &self.vertices, self.id_offset, &mut self.x)?;
+        gather_positions(ctx, &self.index, &self.touched, self.id_offset, &mut self.x)?;
         let dp0 = self.shared.lock().unwrap_or_else(|e| e.into_inner()).dp0;
         let (p, x, fl) = (&self.pipette, &self.x, &mut self.f);
-        self.vertices.iter().for_each(|&v| fl[v as usize] = Vec3::zeros());
+        self.touched.iter().for_each(|&v| fl[v as usize] = Vec3::zeros());
         let contact = pipette::accumulate_contact(p, &self.contact, &self.vertices, x, fl).map_err(kernel_error("pipette contact", ctx.step))?;
-        let contact_force: Vec3 = self.vertices.iter().map(|&v| fl[v as usize]).sum();
+        let contact_force: Vec3 = self.touched.iter().map(|&v| fl[v as usize]).sum();
         let length = pipette::aspiration_length(p, &self.triangles, x);
         let mut tally = contact;
         tally += pipette::accumulate_suction(p, dp0, length, &self.triangles, x, fl).map_err(kernel_error("pipette suction", ctx.step))?;
-        let total: Vec3 = self.vertices.iter().map(|&v| fl[v as usize]).sum();
-        for &v in &self.vertices {
+        let total: Vec3 = self.touched.iter().map(|&v| fl[v as usize]).sum();
+        for &v in &self.touched {
             f[self.index[v as usize] as usize] += fl[v as usize];
         }
         self.shared.lock().unwrap_or_else(|e| e.into_inner()).report = PipetteReport {
