@@ -95,6 +95,15 @@ void *fix_rbc_volume_creator(void *lmp, int argc, char **argv)
 }
 }    // namespace
 
+#include "fix_rbc_pipette.h"
+
+namespace {
+void *fix_rbc_pipette_creator(void *lmp, int argc, char **argv)
+{
+  return new FixRBCPipette(static_cast<LAMMPS *>(lmp), argc, argv);
+}
+}    // namespace
+
 /* Called by rbc_lammps_register_styles after its version check. */
 void rbc_lammps_register_membrane_styles(void *lmp, void *handle, lammpsplugin_regfunc reg)
 {
@@ -125,5 +134,11 @@ void rbc_lammps_register_membrane_styles(void *lmp, void *handle, lammpsplugin_r
   plugin.name = "rbc/volume";
   plugin.info = "rbc/volume: global area and volume of each RBC (molecule)";
   plugin.creator.v2 = &fix_rbc_volume_creator;
+  (*reg)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = "rbc/pipette";
+  plugin.info = "rbc/pipette: micropipette contact and suction on the RBC bilayer";
+  plugin.creator.v2 = &fix_rbc_pipette_creator;
   (*reg)(&plugin, lmp);
 }

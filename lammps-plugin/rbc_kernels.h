@@ -233,4 +233,33 @@ static_assert(sizeof(RbcAngleAreaArgs) == 88, "RbcAngleAreaArgs layout");
 static_assert(sizeof(RbcFixVolumeArgs) == 88, "RbcFixVolumeArgs layout");
 static_assert(sizeof(RbcBondViscArgs) == 104, "RbcBondViscArgs layout");
 
+/* ---- fix rbc/pipette (src/lammps/fix_pipette.rs) ---- */
+extern "C" {
+struct RbcPipetteCoeff {
+  double mouth[3], axis[3];
+  double radius, rim, k, delta, dp;
+};
+
+struct RbcFixPipetteArgs {
+  const double (*x)[3];     /* nall rows */
+  const double (*shift)[3]; /* nlocal rows: unwrapping lattice vector of each owned atom */
+  double (*f)[3];           /* nall rows, accumulated into */
+  const int *mask;
+  int groupbit, nlocal, nall, newton_bond;
+  const int (*anglelist)[4];
+  int nanglelist, angle_type;
+};
+
+/* Written by rbc_fix_pipette_forces: energy, virial[6], suction force[3], contact force[3]. */
+enum { RBC_PIPETTE_TOTALS = 13 };
+
+int rbc_fix_pipette_check_coeff(const RbcPipetteCoeff *coeff, char *message, size_t capacity);
+int rbc_fix_pipette_length(const RbcPipetteCoeff *coeff, const RbcFixPipetteArgs *args, double *length,
+                           const RbcReport *report);
+int rbc_fix_pipette_forces(const RbcPipetteCoeff *coeff, const RbcFixPipetteArgs *args, double length,
+                           double *out, const RbcReport *report);
+}
+static_assert(sizeof(RbcPipetteCoeff) == 88, "RbcPipetteCoeff layout");
+static_assert(sizeof(RbcFixPipetteArgs) == 64, "RbcFixPipetteArgs layout");
+
 #endif

@@ -28,3 +28,6 @@ pub mod angle_area;
 pub mod bond_visc;
 pub mod dihedral_bending;
 pub mod fix_volume;
+
+// Loads of the quasi-static scenes (fix rbc/pipette).
+pub mod fix_pipette;
