@@ -62,7 +62,7 @@ pub struct SourcedScene {
 impl SourcedScene {
     /// Parses TOML text. Any input gives a scene or an error, never a panic.
     pub fn parse(text: &str, source: &str, dir: &Path) -> Result<SourcedScene, SceneError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse { source_name: source.to_string(), message: e.to_string() })?;
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse { source_name: source.to_string(), message: pinpoint(text, e) })?;
         let sourced = SourcedScene { scene, source: source.to_string(), text: text.to_string(), dir: dir.to_path_buf() };
         validate::check(&sourced)?;
         Ok(sourced)
@@ -95,6 +95,24 @@ impl SourcedScene {
     /// An error about `field` (dotted, e.g. `experiment.forces`), with its line if it is in the text.
     pub fn invalid(&self, field: &str, message: impl Into<String>) -> SceneError {
         SceneError::Invalid { source_name: self.source.clone(), line: line_of(&self.text, field), field: field.to_string(), message: message.into() }
+    }
+}
+
+/// The parser's message, led by the line of the offending key where the parser only names
+/// its table (an unknown field inside `[experiment]`, say).
+fn pinpoint(text: &str, e: toml::de::Error) -> String {
+    let message = e.to_string();
+    let unknown = e.message().strip_prefix("unknown field `").and_then(|m| m.split_once('`')).map(|(k, _)| k.to_string());
+    let table_line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+    let key_line = unknown.and_then(|key| {
+        text.lines().enumerate().skip(table_line.unwrap_or(1).saturating_sub(1)).find_map(|(n, l)| {
+            let k = l.split('#').next()?.split_once('=')?.0.trim();
+            (k == key).then_some(n + 1)
+        })
+    });
+    match key_line {
+        Some(n) => format!("line {n}: {}\n{message}", e.message()),
+        None => message,
     }
 }
 

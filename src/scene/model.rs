@@ -475,23 +475,24 @@ fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, p
             let bottom = x[by_height[0]];
             // Candidates: the vertices of the lowest layer (within a fifth of a µm of the bottom).
             let low: Vec<usize> = by_height.iter().copied().take_while(|&k| x[k].z - bottom.z < 0.2 * per_um).collect();
-            let centre = low.iter().map(|&k| x[k]).sum::<Vec3>() / low.len() as f64;
-            let planar = |k: usize, p: Vec3| ((x[k] - p).xy()).norm();
+            // The attachment sits on the upstream (−x) side of the contact ring, so the flow
+            // (+x) drags the cell downstream of it.
+            let anchor = *low.iter().min_by(|&&a, &&b| x[a].x.total_cmp(&x[b].x).then(a.cmp(&b))).unwrap();
+            let distance = |k: usize| (x[k] - x[anchor]).norm();
             match attachment {
                 Attachment::Line { length } => {
-                    let half = Vec3::new(length * per_um / 2.0, 0.0, 0.0);
-                    let nearest = |p: Vec3| *low.iter().min_by(|&&a, &&b| planar(a, p).total_cmp(&planar(b, p)).then(a.cmp(&b))).unwrap();
-                    let mut ends = vec![nearest(centre - half), nearest(centre + half)];
+                    let l = length * per_um;
+                    let other = *low
+                        .iter()
+                        .filter(|&&k| k != anchor)
+                        .min_by(|&&a, &&b| (distance(a) - l).abs().total_cmp(&(distance(b) - l).abs()).then(a.cmp(&b)))
+                        .unwrap_or(&anchor);
+                    let mut ends = vec![anchor, other];
                     ends.dedup();
                     ends
                 }
                 Attachment::Disc { diameter } => {
-                    let r = diameter * per_um / 2.0;
-                    let mut disc: Vec<usize> = low.iter().copied().filter(|&k| planar(k, centre) <= r).collect();
-                    if disc.is_empty() {
-                        disc.push(*low.iter().min_by(|&&a, &&b| planar(a, centre).total_cmp(&planar(b, centre))).unwrap());
-                    }
-                    disc
+                    low.iter().copied().filter(|&k| distance(k) <= diameter * per_um / 2.0).collect()
                 }
             }
         }
