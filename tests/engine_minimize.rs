@@ -2,7 +2,7 @@
 //! (the minimum of each particle is the stiffness-weighted mean of its anchors) and two DPD
 //! particles whose conservative repulsion vanishes only at separations ≥ rc.
 
-use rbc::engine::minimize::{minimize, Fire, MinimizeStep, StopCriteria, StopReason};
+use rbc::engine::minimize::{minimize, relax_overdamped, Fire, MinimizeStep, Overdamped, StopCriteria, StopReason};
 use rbc::engine::{Contribution, EngineError, ForceContext, Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
 use rbc::kernels::Tally;
@@ -170,4 +170,35 @@ fn two_dpd_particles_relax_to_the_cutoff() {
     let d = SimBox::cube(4.0).unwrap().minimum_image(&(position_of(&sim, 1) - position_of(&sim, 0)));
     assert!(d.norm() >= coeffs.rc * (1.0 - ftol / coeffs.a), "separation {}", d.norm());
     assert!(report.energy <= 0.5 * coeffs.a * coeffs.rc * (ftol / coeffs.a).powi(2));
+}
+
+/// Overdamped relaxation on the anchored springs: each mobile particle feels
+/// `F = −k_sum (x − x*)`, so explicit Euler gives `x_n − x* = (1 − μΔt k_sum)^n (x_0 − x*)`
+/// exactly (its mass plays no part).
+#[test]
+fn overdamped_relaxation_follows_the_exact_euler_decay() {
+    let (mut sim, minimum, e_min) = anchored(None);
+    let start = [position_of(&sim, 0), position_of(&sim, 1)];
+    let k_sum = [4.5, 6.25];
+    let flow = Overdamped { mobility: 0.5, dt: 0.1 };
+    let stop = StopCriteria { etol: 0.0, ftol: 0.0, max_iterations: 40 };
+    let mut energies = Vec::new();
+    let report = relax_overdamped(&mut sim, &flow, &stop, |s| energies.push(s.energy)).unwrap();
+    assert_eq!((report.reason, report.iterations), (StopReason::MaxIterations, 40));
+    for p in 0..2 {
+        let factor = (1.0 - flow.mobility * flow.dt * k_sum[p]).powi(40);
+        let want = minimum[p] + (start[p] - minimum[p]) * factor;
+        let err = (position_of(&sim, p as u32) - want).norm();
+        assert!(err <= 1e-12, "particle {p}: {err} from the exact Euler iterate");
+    }
+    assert!(energies.windows(2).all(|w| w[1] <= w[0]), "the energy of a stable gradient flow never rises");
+    assert!(report.energy - e_min < 1e-6 * e_min);
+    assert!(sim.state().frozen.iter().zip(&sim.state().v).all(|(&frozen, v)| frozen || *v == Vec3::zeros()));
+
+    // Past the stability limit μΔt k_sum > 2 the iterate oscillates with growing energy.
+    let (mut sim, _, _) = anchored(None);
+    let err = relax_overdamped(&mut sim, &Overdamped { mobility: 1.0, dt: 0.5 }, &stop, |_| {}).unwrap_err().to_string();
+    assert!(err.contains("iteration 1") && err.contains("unstable") && err.contains("reduce mobility × dt = 0.5"), "{err}");
+    let (mut sim, _, _) = anchored(None);
+    assert!(relax_overdamped(&mut sim, &Overdamped { mobility: -1.0, dt: 0.1 }, &stop, |_| {}).is_err());
 }

@@ -235,3 +235,78 @@ fn power_and_norms(v: &[Vec3], f: &[Vec3], frozen: &[bool]) -> (f64, f64, f64) {
     }
     (power, v2.sqrt(), f2.sqrt())
 }
+
+/// Overdamped relaxation: gradient flow `dx/dt = μ F` integrated by explicit Euler,
+/// `x ← x + μ Δt F` for every mobile particle (velocities stay zero). The physical alternative
+/// to FIRE for a quasi-static shape change: each iteration moves along the force, so the path
+/// follows the energy landscape rather than FIRE's inertial shortcuts. The step `μ Δt` is
+/// fixed; explicit Euler is stable only while it is below 2 / (the stiffest mode's force
+/// constant), and an energy that rises shows it is not, so a rise stops the run with an
+/// error naming the iteration instead of diverging.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Overdamped {
+    /// Mobility μ (velocity per force, model units).
+    pub mobility: f64,
+    pub dt: f64,
+}
+
+/// Relaxes `sim` by [`Overdamped`] steps until one of `stop` holds (the energy criterion is
+/// checked every iteration), calling `observe` after every iteration.
+pub fn relax_overdamped(
+    sim: &mut Simulation,
+    flow: &Overdamped,
+    stop: &StopCriteria,
+    mut observe: impl FnMut(&MinimizeStep),
+) -> Result<MinimizeReport, EngineError> {
+    let step = flow.mobility * flow.dt;
+    if !(step.is_finite() && step > 0.0) {
+        return Err(EngineError::BadParameter(format!(
+            "overdamped relaxation: mobility {} and dt {} must be positive and finite",
+            flow.mobility, flow.dt
+        )));
+    }
+    if !(stop.etol >= 0.0 && stop.ftol >= 0.0) {
+        return Err(EngineError::BadParameter(format!("etol = {} and ftol = {} must be ≥ 0", stop.etol, stop.ftol)));
+    }
+    {
+        let s = sim.state_mut();
+        for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
+            if !frozen {
+                *v = Vec3::zeros();
+            }
+        }
+    }
+    let (mut energy, mut max_force) = evaluate(sim, 0)?;
+    let mut iteration = 0;
+    let reason = loop {
+        if max_force < stop.ftol {
+            break StopReason::ForceTolerance;
+        }
+        if iteration == stop.max_iterations {
+            break StopReason::MaxIterations;
+        }
+        iteration += 1;
+        let s = sim.state_mut();
+        for i in 0..s.len() {
+            if !s.frozen[i] {
+                let f = s.f[i];
+                s.x[i] += f * step;
+            }
+        }
+        let previous = energy;
+        (energy, max_force) = evaluate(sim, iteration)?;
+        observe(&MinimizeStep { iteration, energy, max_force, uphill: energy > previous, dt: flow.dt });
+        if energy > previous + 1e-12 * previous.abs().max(1.0) {
+            return Err(EngineError::Minimize {
+                iteration,
+                problem: format!(
+                    "overdamped relaxation is unstable: the energy rose from {previous} to {energy}; reduce mobility × dt = {step}"
+                ),
+            });
+        }
+        if (energy - previous).abs() < stop.etol * 0.5 * (energy.abs() + previous.abs() + ENERGY_EPSILON) {
+            break StopReason::EnergyTolerance;
+        }
+    };
+    Ok(MinimizeReport { iterations: iteration, energy, max_force, reason })
+}

@@ -14,7 +14,7 @@
 //! - [`simulation`]: the driver, thermo output and the hook for further force terms.
 //! - [`walls`]: planar walls (bounce-back, frozen layers, sliding) and body forces.
 //! - [`flow`]: velocity and density profiles, fits, the reverse-Poiseuille viscosity.
-//! - [`minimize`]: FIRE energy minimisation for quasi-static scenes.
+//! - [`minimize`]: FIRE energy minimisation and overdamped relaxation for quasi-static scenes.
 
 pub mod boxes;
 pub mod flow;
