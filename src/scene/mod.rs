@@ -8,6 +8,7 @@
 //! The five built-in scenes are the files in `scenes/`, compiled in, so `rbc gen stretching`
 //! needs no file and `scenes/stretching.toml` is a starting point for one's own.
 
+pub mod check;
 pub mod model;
 pub mod spec;
 pub mod validate;
