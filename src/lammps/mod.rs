@@ -29,5 +29,8 @@ pub mod bond_visc;
 pub mod dihedral_bending;
 pub mod fix_volume;
 
+// Loads of the quasi-static scenes (fix rbc/pipette).
+pub mod fix_pipette;
+
 // The LAMMPS input deck of a scene (rbc gen).
 pub mod deck;
