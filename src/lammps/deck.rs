@@ -34,6 +34,12 @@ use thiserror::Error;
 
 /// Neighbour-list skin (LAMMPS `neighbor SKIN bin`), the engine's default.
 const SKIN: f64 = 0.3;
+/// The micropipette's glass, which the scene does not describe (yet): the mouth's rounding radius
+/// and the contact range as fractions of the inner radius, and the contact stiffness (model
+/// units; `k δ` must exceed the suction force on a vertex).
+const PIPETTE_RIM: f64 = 0.25;
+const CONTACT_RANGE: f64 = 0.1;
+const CONTACT_STIFFNESS: f64 = 5000.0;
 /// FIRE's initial timestep in quasi-static scenes (model time units); LAMMPS's FIRE grows it to
 /// ten times this.
 const MIN_DT: f64 = 1e-3;
@@ -449,6 +455,16 @@ impl<'a> Plan<'a> {
                 add("etol", minimize.etol, "minimize: relative energy tolerance".into());
                 add("ftol", minimize.ftol, "minimize: largest force on an atom (min_modify norm max)".into());
                 add("maxiter", minimize.maxiter as f64, "minimize: iterations per stage".into());
+                if let Load::Pipette { mouth, axis, radius } = &model.load {
+                    add("Rp", *radius, format!("pipette inner radius, {}", phys(Quantity::Length, *radius, "µm", 1e6)));
+                    add("rim", PIPETTE_RIM * radius, "rounding radius of the mouth (half the glass wall); not in the scene: Rp/4".into());
+                    add("k_contact", CONTACT_STIFFNESS, "glass contact stiffness; not in the scene".into());
+                    add("delta", CONTACT_RANGE * radius, "glass contact range; not in the scene: Rp/10".into());
+                    for (k, c) in ["x", "y", "z"].iter().enumerate() {
+                        add(&format!("mouth_{c}"), mouth[k], format!("pipette mouth centre, {c}"));
+                        add(&format!("axis_{c}"), axis[k], format!("pipette axis (into the pipette), {c}"));
+                    }
+                }
                 for (k, stage) in stages.iter().enumerate() {
                     match &model.load {
                         Load::Patches { .. } => add(&format!("F{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label)),
@@ -812,6 +828,12 @@ impl<'a> Plan<'a> {
             cols.push("f_link[1]".into());
             names.push(("f_link[1]", "broken"));
         }
+        if let Load::Pipette { .. } = model.load {
+            cols.push("f_pipette".into());
+            cols.push("f_pipette[1]".into());
+            names.push(("f_pipette", "E_contact"));
+            names.push(("f_pipette[1]", "L_aspirated"));
+        }
         if let Load::Patches { .. } = model.load {
             cols.push("f_pull_plus".into());
             cols.push("f_pull_minus".into());
@@ -822,10 +844,19 @@ impl<'a> Plan<'a> {
         cols.push("f_shape[1][4]".into());
         names.push(("f_shape[1][2]", AREA_COLUMN));
         names.push(("f_shape[1][4]", VOLUME_COLUMN));
-        if let Load::Patches { .. } = model.load {
-            // Thermo columns must exist from the first run: the loads start at zero.
-            w.push_str("fix             pull_plus patch_plus addforce 0 0 0\n");
-            w.push_str("fix             pull_minus patch_minus addforce 0 0 0\n");
+        match model.load {
+            Load::Patches { .. } => {
+                // Thermo columns must exist from the first run: the loads start at zero.
+                w.push_str("fix             pull_plus patch_plus addforce 0 0 0\n");
+                w.push_str("fix             pull_minus patch_minus addforce 0 0 0\n");
+            }
+            Load::Pipette { .. } => {
+                w.push_str("# the micropipette: hard frictionless glass (contact energy in pe) and suction, off at first\n");
+                w.push_str("fix             pipette bilayer rbc/pipette 1 mouth ${mouth_x} ${mouth_y} ${mouth_z} &\n");
+                w.push_str("                axis ${axis_x} ${axis_y} ${axis_z} radius ${Rp} rim ${rim} k ${k_contact} delta ${delta} dp 0\n");
+                w.push_str("fix_modify      pipette energy yes\n");
+            }
+            Load::None => {}
         }
         writeln!(w, "thermo_style    custom {}", cols.join(" ")).unwrap();
         w.push_str("thermo_modify   norm no format float %.15g\n");
@@ -878,18 +909,10 @@ impl<'a> Plan<'a> {
                 w.push_str("fix_modify      pull_plus energy yes\n");
                 w.push_str("fix_modify      pull_minus energy yes\n");
             }
-            Load::Pipette { mouth, radius, .. } => {
-                w.push_str("# the swelling target: fix rbc/volume redefined with the stage's V/V0\n");
+            Load::Pipette { .. } => {
+                w.push_str("# the swelling target (fix rbc/volume redefined with the stage's V/V0) and the suction\n");
                 writeln!(w, "fix             shape bilayer rbc/volume 1{} vratio ${{vratio{n}}}", self.volume_keywords()).unwrap();
-                writeln!(
-                    w,
-                    "# MISSING: fix rbc/pipette (suction ${{dP{n}}} into a pipette of radius {} with its mouth at\n#          ({}, {}, {})) is not in the plugin yet; this stage relaxes the cell without it.",
-                    num(*radius),
-                    num(mouth.x),
-                    num(mouth.y),
-                    num(mouth.z)
-                )
-                .unwrap();
+                writeln!(w, "fix_modify      pipette dp ${{dP{n}}}").unwrap();
             }
             Load::None => {}
         }
