@@ -96,14 +96,18 @@ fn options_override_steps_and_cut_the_protocol() {
         let line = d.input.lines().find(|l| l.split_whitespace().take(2).eq(["variable", name])).unwrap();
         line.split_whitespace().nth(3).unwrap().to_string()
     };
-    let short = deck("fluctuations", &DeckOptions { steps: Some(300), setup_only: false });
+    let short = deck("fluctuations", &DeckOptions { steps: Some(300), setup_only: false, setup_stage: None });
     assert_eq!(value(&short, "steps"), "300");
     assert_eq!(value(&deck("fluctuations", &DeckOptions::default()), "steps"), "100000");
-    let quasi = deck("stretching", &DeckOptions { steps: Some(40), setup_only: false });
+    let quasi = deck("stretching", &DeckOptions { steps: Some(40), setup_only: false, setup_stage: None });
     assert_eq!(value(&quasi, "maxiter"), "40");
-    let setup = deck("stretching", &DeckOptions { steps: None, setup_only: true });
+    let setup = deck("stretching", &DeckOptions { steps: None, setup_only: true, setup_stage: None });
     assert!(!setup.input.contains("\nminimize ") && setup.input.trim_end().ends_with("run             0"));
     assert_eq!(setup.data, deck("stretching", &DeckOptions::default()).data);
+    // The last stage's loads before the setup's run 0.
+    let loaded = deck("stretching", &DeckOptions { steps: None, setup_only: true, setup_stage: Some(5) });
+    let before_run = &loaded.input[..loaded.input.rfind("run             0").unwrap()];
+    assert!(before_run.contains("addforce $(v_F6/count(patch_plus))") && !loaded.input.contains("\nminimize "));
 }
 
 #[test]

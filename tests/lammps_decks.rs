@@ -97,7 +97,7 @@ fn native_report(model: &Model) -> rbc::engine::membrane::MembraneReport {
 fn every_shipped_deck_runs_and_starts_with_the_native_energies() {
     for (name, _) in BUILTIN {
         let model = Model::build(&SourcedScene::load(name).unwrap()).unwrap();
-        let deck = Deck::build(&model, &DeckOptions { steps: Some(SHORT), setup_only: false }).unwrap();
+        let deck = Deck::build(&model, &DeckOptions { steps: Some(SHORT), setup_only: false, setup_stage: None }).unwrap();
         let dir = scratch(SUITE, name);
         deck.write(&dir).unwrap();
         let output = run_deck(&dir, &deck);
@@ -126,7 +126,7 @@ fn every_shipped_deck_runs_and_starts_with_the_native_energies() {
 #[test]
 fn fix_volume_vratio_targets_the_swollen_volume() {
     let model = Model::build(&SourcedScene::load("micropipette").unwrap()).unwrap();
-    let deck = Deck::build(&model, &DeckOptions { steps: None, setup_only: true }).unwrap();
+    let deck = Deck::build(&model, &DeckOptions { steps: None, setup_only: true, setup_stage: None }).unwrap();
     let dir = scratch(SUITE, "vratio");
     deck.write(&dir).unwrap();
     let ratio = 1.1;

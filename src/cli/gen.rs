@@ -39,7 +39,7 @@ pub struct GenArgs {
 pub fn run(args: GenArgs) -> anyhow::Result<()> {
     let sourced = SourcedScene::load(&args.scene)?;
     let model = Model::build(&sourced)?;
-    let deck = Deck::build(&model, &DeckOptions { steps: args.steps, setup_only: args.setup_only })?;
+    let deck = Deck::build(&model, &DeckOptions { steps: args.steps, setup_only: args.setup_only, setup_stage: None })?;
     let written = deck.write(&args.output).with_context(|| format!("writing the deck of {}", args.scene))?;
     println!("scene {} ({}): {} particles, {} of them membrane", model.scene.name, sourced.source, model.initial.len(), model.nmembrane());
     match &model.protocol {

@@ -62,6 +62,9 @@ pub struct DeckOptions {
     /// Stop after the setup's `run 0` (forces and thermo of the initial state), without the
     /// protocol.
     pub setup_only: bool,
+    /// Apply the loads (and swelling target) of this quasi-static stage (0-based) before the
+    /// setup's `run 0`, e.g. to compare a load's forces at step 0.
+    pub setup_stage: Option<usize>,
 }
 
 /// A membrane energy that the deck's thermo output reports in its own column.
@@ -708,6 +711,13 @@ impl<'a> Plan<'a> {
         self.walls(w);
         self.output(w);
 
+        if let (Some(k), Protocol::QuasiStatic { stages, .. }) = (options.setup_stage, &model.protocol) {
+            if k < stages.len() {
+                writeln!(w, "# ---- the loads of stage {} ({}) in the initial state", k + 1, stages[k].label).unwrap();
+                self.stage_load(w, k + 1);
+                w.push('\n');
+            }
+        }
         w.push_str("# ---- the initial state: every force and energy at step 0\n");
         w.push_str("run             0\n");
         if !options.setup_only {

@@ -618,7 +618,7 @@ mod tests {
         let target = r * v0;
         assert!((e[0][1] - 7.0 * (v - target).powi(2) / (2.0 * target)).abs() <= 1e-15);
         assert!((s[0][1] - 7.0 * (v - target) / target).abs() <= 1e-15);
-        assert_eq!(e[0][0], 3.0 * (a - a0).powi(2) / (2.0 * a0));
+        assert!((e[0][0] - 3.0 * (a - a0).powi(2) / (2.0 * a0)).abs() <= 1e-15, "the area term keeps A0");
         // At V = R V0 the volume term vanishes with its force.
         cells(&coeff, &[[a, target]], &[[a0, v0]], &[1], &mut e, &mut s).unwrap();
         assert_eq!((e[0][1], s[0][1]), (0.0, 0.0));
