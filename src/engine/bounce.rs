@@ -1,32 +1,26 @@
 //! Bounce-back of fluid particles on moving membranes: no fluid particle crosses a bilayer.
 //!
-//! Over a drift each fluid particle moves on the segment `p(t) = p0 + t (p1 − p0)`, `t ∈ [0,1]`,
-//! and each membrane triangle's vertices move linearly from their old to their new positions.
-//! The particle's signed height over the moving triangle's plane, `s(t) = (p(t) − a(t))·n(t)`
-//! with `n(t) = (b(t) − a(t)) × (c(t) − a(t))`, is a cubic in `t`. Where `s(0)` and `s(1)`
-//! differ in sign the particle has passed the plane: the crossing time `t*` is found by
-//! bisection on the exact `s(t)`, and it is a crossing of the triangle if `p(t*)` lies inside
-//! the triangle at `t*`. (A cubic with equal end signs may touch the plane twice and leave the
-//! particle where it started, which needs no bounce.) The earliest crossing of all candidate
-//! triangles wins; candidates come from a grid of the triangles' swept bounding boxes.
-//!
-//! At the crossing the particle's velocity relative to the triangle's local velocity `u`
-//! (barycentric mix of the vertex displacements over Δt) is reversed, `v' = 2u − v`, and it
-//! travels the rest of the step with `v'` from the crossing point; if that would still leave
-//! it on the far side of the triangle's new plane it is put just in front of the triangle's
-//! new position instead. The membrane gets no reaction (as in the usual DPD bounce-back), so
-//! the fluid–membrane momentum exchange is carried by the DPD pair forces.
+//! Over a drift each fluid particle moves on a segment and each membrane triangle's vertices
+//! move linearly from their old to their new positions; a particle whose segment crosses a
+//! moving triangle is bounced back off the earliest triangle it hits, with its velocity relative
+//! to the triangle reversed. The rule and the crossing test are [`crate::kernels::bounce`]'s;
+//! here the candidates come from a grid of the triangles' swept bounding boxes
+//! ([`SweptSurface`]), and [`bounce_particles`] is the loop that `fix rbc/bounce` runs too
+//! ([`crate::lammps::fix_bounce`]). The membrane gets no reaction (as in the usual DPD
+//! bounce-back), so the fluid–membrane momentum exchange is carried by the DPD pair forces.
 //!
 //! Every `check_every` steps all fluid particles are checked with the winding number: an
 //! inner particle outside every cell, or an outer one inside a cell, is a *leak*. Leaks are
 //! counted in the [`BounceReport`] or stop the run ([`LeakPolicy`]); never silently.
 
 use super::boxes::SimBox;
-use super::fill::{CellSurface, TriangleGrid};
+use super::fill::{CellSurface, Frame, TriangleGrid};
 use super::simulation::Boundary;
 use super::state::State;
 use super::EngineError;
 use crate::geom::Vec3;
+pub use crate::kernels::bounce::crossing;
+use crate::kernels::bounce::{bounce_off_surface, Bounced};
 use crate::model::cell::Membrane;
 use std::sync::{Arc, Mutex};
 
@@ -68,38 +62,102 @@ pub struct MembraneBounceBack {
     report: Arc<Mutex<BounceReport>>,
 }
 
-/// Crossing time and barycentric weights of the first passage of a point moving `p0 → p1`
-/// through the triangle moving `old → new`, if any.
-pub fn crossing(p0: &Vec3, p1: &Vec3, old: &[Vec3; 3], new: &[Vec3; 3]) -> Option<(f64, [f64; 3])> {
-    let at = |t: f64| -> (Vec3, [Vec3; 3]) { (p0 + (p1 - p0) * t, [0, 1, 2].map(|k| old[k] + (new[k] - old[k]) * t)) };
-    let height = |t: f64| {
-        let (p, [a, b, c]) = at(t);
-        (p - a).dot(&(b - a).cross(&(c - a)))
-    };
-    let (s0, s1) = (height(0.0), height(1.0));
-    if !(s0 * s1 < 0.0 || (s0 != 0.0 && s1 == 0.0)) {
-        return None;
+/// One cell's surface swept over a drift: its triangles at their positions before (`old`) and
+/// after (`new`) it, binned by their swept boxes for the candidate search.
+pub struct SweptSurface<'a> {
+    surface: &'a CellSurface,
+    old: &'a [Vec3],
+    new: &'a [Vec3],
+    grid: TriangleGrid,
+    frame: Frame,
+    /// The largest swept box edge: no segment farther than this outside the surface's
+    /// bounds can cross it.
+    margin: f64,
+}
+
+impl<'a> SweptSurface<'a> {
+    /// `old` and `new` are unwrapped positions indexed as the surface's triangles.
+    pub fn new(surface: &'a CellSurface, old: &'a [Vec3], new: &'a [Vec3]) -> SweptSurface<'a> {
+        let corners = |t: &[u32; 3], x: &[Vec3]| t.map(|v| x[v as usize]);
+        let boxes: Vec<(Vec3, Vec3)> = surface
+            .triangles
+            .iter()
+            .map(|t| {
+                let (a, b) = (corners(t, old), corners(t, new));
+                let lo = a.iter().chain(&b).fold(Vec3::repeat(f64::INFINITY), |m, p| m.inf(p));
+                let hi = a.iter().chain(&b).fold(Vec3::repeat(f64::NEG_INFINITY), |m, p| m.sup(p));
+                (lo, hi)
+            })
+            .collect();
+        let grid = TriangleGrid::new(&boxes, 1.0);
+        let frame = surface.frame(new);
+        let margin = boxes.iter().map(|(a, b)| (b - a).max()).fold(0.0, f64::max);
+        SweptSurface { surface, old, new, grid, frame, margin }
     }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if height(mid) * s0 > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
+
+    /// The bounce (kernels::bounce) of a particle now at `x` that was at `x_old` before the
+    /// drift and drifted with `v`, positions as the caller stores them (any periodic image: the
+    /// segment is moved to the surface's image and the result back).
+    pub fn bounce(&self, sim_box: &SimBox, x_old: &Vec3, x: &Vec3, v: &Vec3, dt: f64) -> Option<Bounced> {
+        let (lo, hi, margin) = (self.frame.lo, self.frame.hi, self.margin);
+        let p1 = self.frame.image_of(sim_box, x);
+        let shift = p1 - x;
+        let p0 = x_old + shift;
+        let (seg_lo, seg_hi) = (p0.inf(&p1), p0.sup(&p1));
+        if (0..3).any(|d| seg_hi[d] < lo[d] - margin || seg_lo[d] > hi[d] + margin) {
+            return None;
+        }
+        let candidates = |visit: &mut dyn FnMut(usize)| self.grid.for_triangles(&seg_lo, &seg_hi, visit);
+        let b = bounce_off_surface(&p0, &p1, v, dt, &self.surface.triangles, self.old, self.new, candidates)?;
+        Some(Bounced { x: b.x - shift, v: b.v })
+    }
+}
+
+/// Bounces every particle `i < x.len()` with `fluid(i)` off every surface, surface by surface
+/// (so a particle bounced off one is tested against the next from where it was bounced to);
+/// `x_old` are the positions before the drift, `old`/`new` the surfaces' vertex positions.
+/// Returns the number of bounces. The one loop of the engine and of `fix rbc/bounce`.
+#[allow(clippy::too_many_arguments)]
+pub fn bounce_particles(
+    surfaces: &[CellSurface],
+    old: &[Vec3],
+    new: &[Vec3],
+    sim_box: &SimBox,
+    x_old: &[Vec3],
+    x: &mut [Vec3],
+    v: &mut [Vec3],
+    fluid: impl Fn(usize) -> bool,
+    dt: f64,
+) -> u64 {
+    let mut reflections = 0;
+    for s in surfaces {
+        let swept = SweptSurface::new(s, old, new);
+        for i in 0..x.len() {
+            if !fluid(i) {
+                continue;
+            }
+            if let Some(b) = swept.bounce(sim_box, &x_old[i], &x[i], &v[i], dt) {
+                x[i] = b.x;
+                v[i] = b.v;
+                reflections += 1;
+            }
         }
     }
-    let t = hi;
-    let (p, [a, b, c]) = at(t);
-    let n = (b - a).cross(&(c - a));
-    let n2 = n.norm_squared();
-    if !(n2 > 0.0) {
-        return None;
-    }
-    // Barycentric weights of p's projection: sub-triangle areas over the whole.
-    let w = [(b - p).cross(&(c - p)).dot(&n) / n2, (c - p).cross(&(a - p)).dot(&n) / n2, (a - p).cross(&(b - p)).dot(&n) / n2];
-    const EDGE_TOLERANCE: f64 = 1e-9;
-    w.iter().all(|&wk| wk >= -EDGE_TOLERANCE).then_some((t, w))
+    reflections
+}
+
+/// Which of the `points` `(index, position, inner)` are on the wrong side of the surfaces at
+/// the vertex positions `x`: inner ones enclosed by no surface, outer ones enclosed by one
+/// (winding number, [`CellSurface::contains`]). Returns their indices.
+pub fn wrong_side(surfaces: &[CellSurface], x: &[Vec3], sim_box: &SimBox, points: impl Iterator<Item = (usize, Vec3, bool)>) -> Vec<usize> {
+    let frames: Vec<_> = surfaces.iter().map(|s| s.frame(x)).collect();
+    points
+        .filter(|(_, p, inner)| {
+            let inside = surfaces.iter().zip(&frames).any(|(s, fr)| s.contains(x, fr, &fr.image_of(sim_box, p)));
+            inside != *inner
+        })
+        .map(|(i, _, _)| i)
+        .collect()
 }
 
 impl MembraneBounceBack {
@@ -154,17 +212,8 @@ impl MembraneBounceBack {
 
     /// Fluid particles on the wrong side now, as ids.
     fn leaks(&self, state: &State, sim_box: &SimBox) -> Vec<u32> {
-        let x = &self.new_membrane;
-        let frames: Vec<_> = self.surfaces.iter().map(|s| s.frame(x)).collect();
-        (0..state.len())
-            .filter(|&i| self.is_fluid(state, i))
-            .filter(|&i| {
-                let inside =
-                    self.surfaces.iter().zip(&frames).any(|(s, fr)| s.contains(x, fr, &fr.image_of(sim_box, &state.x[i])));
-                inside != (state.types[i] == self.inner_type)
-            })
-            .map(|i| state.ids[i])
-            .collect()
+        let points = (0..state.len()).filter(|&i| self.is_fluid(state, i)).map(|i| (i, state.x[i], state.types[i] == self.inner_type));
+        wrong_side(&self.surfaces, &self.new_membrane, sim_box, points).into_iter().map(|i| state.ids[i]).collect()
     }
 }
 
@@ -194,64 +243,18 @@ impl Boundary for MembraneBounceBack {
         let result = self.gather_membrane(state, sim_box, &mut new);
         self.new_membrane = new;
         result?;
-        let (old, new) = (&self.old_membrane, &self.new_membrane);
-        let mut reflections = 0;
-        for s in &self.surfaces {
-            let corners = |t: &[u32; 3], x: &[Vec3]| t.map(|v| x[v as usize]);
-            let boxes: Vec<(Vec3, Vec3)> = s
-                .triangles
-                .iter()
-                .map(|t| {
-                    let (a, b) = (corners(t, old), corners(t, new));
-                    let lo = a.iter().chain(&b).fold(Vec3::repeat(f64::INFINITY), |m, p| m.inf(p));
-                    let hi = a.iter().chain(&b).fold(Vec3::repeat(f64::NEG_INFINITY), |m, p| m.sup(p));
-                    (lo, hi)
-                })
-                .collect();
-            let grid = TriangleGrid::new(&boxes, 1.0);
-            let frame = s.frame(new);
-            let (lo, hi) = (frame.lo, frame.hi);
-            let margin = boxes.iter().map(|(a, b)| (b - a).max()).fold(0.0, f64::max);
-            for i in 0..state.len() {
-                if !self.is_fluid(state, i) {
-                    continue;
-                }
-                let p1 = frame.image_of(sim_box, &state.x[i]);
-                let shift = p1 - state.x[i];
-                let p0 = self.old_x[i] + shift;
-                let (seg_lo, seg_hi) = (p0.inf(&p1), p0.sup(&p1));
-                if (0..3).any(|d| seg_hi[d] < lo[d] - margin || seg_lo[d] > hi[d] + margin) {
-                    continue;
-                }
-                let mut first: Option<(f64, [f64; 3], usize)> = None;
-                grid.for_triangles(&seg_lo, &seg_hi, |t| {
-                    let tri = &s.triangles[t];
-                    if let Some((tc, w)) = crossing(&p0, &p1, &corners(tri, old), &corners(tri, new)) {
-                        if first.map_or(true, |(tf, _, _)| tc < tf) {
-                            first = Some((tc, w, t));
-                        }
-                    }
-                });
-                let Some((tc, w, t)) = first else { continue };
-                let (a, b) = (corners(&s.triangles[t], old), corners(&s.triangles[t], new));
-                let u: Vec3 = (0..3).map(|k| (b[k] - a[k]) * (w[k] / dt)).sum();
-                let v_new = 2.0 * u - state.v[i];
-                let at = |k: usize| a[k] + (b[k] - a[k]) * tc;
-                let hit: Vec3 = (0..3).map(|k| at(k) * w[k]).sum();
-                let mut x_new = hit + v_new * ((1.0 - tc) * dt);
-                // The side the particle came from, relative to the triangle's new plane.
-                let n = (b[1] - b[0]).cross(&(b[2] - b[0]));
-                let side = ((p0 - a[0]).dot(&(a[1] - a[0]).cross(&(a[2] - a[0])))).signum();
-                if (x_new - b[0]).dot(&n) * side <= 0.0 {
-                    let q: Vec3 = (0..3).map(|k| b[k] * w[k]).sum();
-                    let edge = (b[1] - b[0]).norm();
-                    x_new = q + n.normalize() * (side * 1e-6 * edge);
-                }
-                state.x[i] = x_new - shift;
-                state.v[i] = v_new;
-                reflections += 1;
-            }
-        }
+        let is_fluid: Vec<bool> = (0..state.len()).map(|i| self.is_fluid(state, i)).collect();
+        let reflections = bounce_particles(
+            &self.surfaces,
+            &self.old_membrane,
+            &self.new_membrane,
+            sim_box,
+            &self.old_x,
+            &mut state.x,
+            &mut state.v,
+            |i| is_fluid[i],
+            dt,
+        );
         let checking = self.check_every > 0 && step % self.check_every == 0;
         let leaked = if checking { Some(self.leaks(state, sim_box)) } else { None };
         let mut report = self.report.lock().unwrap_or_else(|e| e.into_inner());

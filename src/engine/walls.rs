@@ -8,7 +8,8 @@
 //!   is bounced back: its velocity relative to the wall is reversed (`v ← 2U − v`) and it
 //!   travels the rest of the step from the crossing point with that velocity, which puts it
 //!   back inside. Reversing the tangential part too (not only the normal part, as a specular
-//!   wall would) is what gives no slip.
+//!   wall would) is what gives no slip. The rule is [`crate::kernels::bounce::wall_bounce`],
+//!   shared with `fix rbc/wall` ([`crate::lammps::fix_wall`]).
 //! - frozen wall particles ([`freeze_wall_layers`]): DPD particles of an equilibrated fluid
 //!   beyond each wall, at least `rc` deep, frozen with the wall's velocity. The fluid near a
 //!   wall then feels the same conservative push from both sides (so its density stays flat)
@@ -22,17 +23,11 @@ use super::simulation::{Boundary, Contribution, ForceContext};
 use super::state::State;
 use super::EngineError;
 use crate::geom::Vec3;
+pub use crate::kernels::bounce::Wall;
+use crate::kernels::bounce::{wall_beyond, wall_bounce, Bounced, WallFault};
 use crate::kernels::Tally;
 
 const AXES: [char; 3] = ['x', 'y', 'z'];
-
-/// One planar wall: where it stands along the channel axis and how fast it slides (its
-/// velocity must be tangential).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Wall {
-    pub position: f64,
-    pub velocity: Vec3,
-}
 
 /// Two walls normal to `axis`, the fluid between `lo.position` and `hi.position`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,13 +89,14 @@ impl Channel {
 
     /// The wall a coordinate along the axis is beyond, if any.
     fn wall_beyond(&self, c: f64) -> Option<Wall> {
-        if c < self.lo.position {
-            Some(self.lo)
-        } else if c > self.hi.position {
-            Some(self.hi)
-        } else {
-            None
-        }
+        wall_beyond(&self.lo, &self.hi, c)
+    }
+
+    /// The bounce-back ([`crate::kernels::bounce::wall_bounce`]) of a mobile particle at `x`
+    /// that drifted with `v` over `dt`, if it is beyond a wall: the rule of [`WallBounceBack`]
+    /// and of `fix rbc/wall`.
+    pub fn bounce(&self, x: &Vec3, v: &Vec3, dt: f64) -> Result<Option<Bounced>, WallFault> {
+        wall_bounce(self.axis, &self.lo, &self.hi, x, v, dt)
     }
 }
 
@@ -166,10 +162,8 @@ impl Boundary for WallBounceBack {
         Ok(())
     }
 
-    /// A particle that crossed wall `w` (standing at `p`, sliding at `U`) at time `t*` of the
-    /// step, `t* = (p − x_old) / v` along the axis, continues from the crossing point with
-    /// `2U − v` for the remaining `Δt − t*`: `x ← x + 2(U − v)(Δt − t*)`, which mirrors the
-    /// normal coordinate about the wall.
+    /// A mobile particle beyond a wall is bounced back ([`Channel::bounce`]); a frozen one
+    /// beyond a wall moves with that wall.
     fn after_drift(&mut self, state: &mut State, _: &SimBox, step: u64, dt: f64) -> Result<(), EngineError> {
         let ch = self.channel;
         let a = ch.axis;
@@ -179,26 +173,22 @@ impl Boundary for WallBounceBack {
                 state.x[i] += w.velocity * dt;
                 continue;
             }
-            let (x, v) = (state.x[i], state.v[i]);
-            let old = x[a] - v[a] * dt;
-            if ch.wall_beyond(old).is_some() {
-                return Err(EngineError::BadState(format!(
-                    "wall bounce-back at step {step}: mobile particle id {} was already outside the channel \
-                     ({} = {old}, walls at {} and {}) before the drift",
-                    state.ids[i], AXES[a], ch.lo.position, ch.hi.position
-                )));
-            }
-            let remaining = dt - (w.position - old) / v[a];
-            let bounced = x + (w.velocity - v) * (2.0 * remaining);
-            if ch.wall_beyond(bounced[a]).is_some() {
-                return Err(EngineError::BadState(format!(
-                    "wall bounce-back at step {step}: particle id {} moved {} in one step, across the whole channel",
-                    state.ids[i],
-                    (v[a] * dt).abs()
-                )));
-            }
-            state.x[i] = bounced;
-            state.v[i] = w.velocity * 2.0 - v;
+            let b = self.channel.bounce(&state.x[i], &state.v[i], dt).map_err(|fault| {
+                EngineError::BadState(match fault {
+                    WallFault::AlreadyOutside { old } => format!(
+                        "wall bounce-back at step {step}: mobile particle id {} was already outside the channel \
+                         ({} = {old}, walls at {} and {}) before the drift",
+                        state.ids[i], AXES[a], ch.lo.position, ch.hi.position
+                    ),
+                    WallFault::CrossedChannel { travel } => format!(
+                        "wall bounce-back at step {step}: particle id {} moved {travel} in one step, across the whole channel",
+                        state.ids[i]
+                    ),
+                })
+            })?;
+            let Some(b) = b else { continue };
+            state.x[i] = b.x;
+            state.v[i] = b.v;
             self.bounces += 1;
         }
         Ok(())

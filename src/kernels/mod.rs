@@ -21,6 +21,7 @@ pub mod area;
 pub mod volume;
 pub mod repulsion;
 pub mod coupling;
+pub mod bounce;
 
 use crate::geom::Vec3;
 use thiserror::Error;
