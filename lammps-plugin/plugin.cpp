@@ -32,6 +32,7 @@ void *fix_rbc_coupling_creator(void *lmp, int argc, char **argv)
 
 // Each group of styles registers itself (defined below).
 void rbc_lammps_register_membrane_styles(void *lmp, void *handle, lammpsplugin_regfunc reg);
+void rbc_lammps_register_bounce_styles(void *lmp, void *handle, lammpsplugin_regfunc reg);
 
 extern "C" void rbc_lammps_register_styles(void *lmp, void *handle, void *regfunc)
 {
@@ -67,6 +68,7 @@ extern "C" void rbc_lammps_register_styles(void *lmp, void *handle, void *regfun
   (*reg)(&plugin, lmp);
 
   rbc_lammps_register_membrane_styles(lmp, handle, reg);
+  rbc_lammps_register_bounce_styles(lmp, handle, reg);
 }
 
 /* ---- Membrane styles: dihedral rbc/bending, angle rbc/area, fix rbc/volume, bond rbc/visc ---- */
@@ -125,5 +127,39 @@ void rbc_lammps_register_membrane_styles(void *lmp, void *handle, lammpsplugin_r
   plugin.name = "rbc/volume";
   plugin.info = "rbc/volume: global area and volume of each RBC (molecule)";
   plugin.creator.v2 = &fix_rbc_volume_creator;
+  (*reg)(&plugin, lmp);
+}
+
+/* ---- Bounce-back boundaries: fix rbc/wall, fix rbc/bounce ---- */
+
+#include "fix_rbc_bounce.h"
+#include "fix_rbc_wall.h"
+
+namespace {
+void *fix_rbc_wall_creator(void *lmp, int argc, char **argv)
+{
+  return new FixRBCWall(static_cast<LAMMPS *>(lmp), argc, argv);
+}
+void *fix_rbc_bounce_creator(void *lmp, int argc, char **argv)
+{
+  return new FixRBCBounce(static_cast<LAMMPS *>(lmp), argc, argv);
+}
+}    // namespace
+
+/* Called by rbc_lammps_register_styles after its version check. */
+void rbc_lammps_register_bounce_styles(void *lmp, void *handle, lammpsplugin_regfunc reg)
+{
+  lammpsplugin_t plugin;
+  plugin.version = RBC_LAMMPS_VERSION;
+  plugin.author = "rbc-lammps";
+  plugin.handle = handle;
+  plugin.style = "fix";
+  plugin.name = "rbc/wall";
+  plugin.info = "rbc/wall: no-slip bounce-back off two sliding planar walls (native engine rule)";
+  plugin.creator.v2 = &fix_rbc_wall_creator;
+  (*reg)(&plugin, lmp);
+  plugin.name = "rbc/bounce";
+  plugin.info = "rbc/bounce: bounce-back of fluid off moving bilayer triangles, leak check";
+  plugin.creator.v2 = &fix_rbc_bounce_creator;
   (*reg)(&plugin, lmp);
 }

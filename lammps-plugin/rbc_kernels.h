@@ -233,4 +233,50 @@ static_assert(sizeof(RbcAngleAreaArgs) == 88, "RbcAngleAreaArgs layout");
 static_assert(sizeof(RbcFixVolumeArgs) == 88, "RbcFixVolumeArgs layout");
 static_assert(sizeof(RbcBondViscArgs) == 104, "RbcBondViscArgs layout");
 
+/* ---- Bounce-back boundaries (src/lammps/{fix_wall,fix_bounce}.rs) ---- */
+
+extern "C" {
+
+/* fix rbc/wall. */
+struct RbcWallParams {
+  int axis;                 /* 0, 1, 2 for x, y, z */
+  double lo, lo_velocity[3];
+  double hi, hi_velocity[3];
+  double boxlo[3], boxhi[3]; /* domain->boxlo, boxhi */
+  int periodic[3];           /* domain->periodicity */
+};
+
+int rbc_wall_check(const RbcWallParams *params, char *message, size_t capacity);
+int rbc_wall_apply(const RbcWallParams *params, double (*x)[3], double (*v)[3], const int *mask,
+                   int groupbit, int nlocal, double dt, int64_t *bounces, const RbcReport *report);
+
+/* fix rbc/bounce. */
+struct RbcBounceSite; /* opaque Rust state */
+
+struct RbcBounceAtoms {
+  double (*x)[3], (*v)[3];         /* nlocal rows */
+  const int *tag, *type, *mask;    /* nlocal each */
+  int groupbit, nlocal;
+  int inner_type, outer_type;
+  double boxlo[3], boxhi[3];
+  int periodic[3];
+};
+
+RbcBounceSite *rbc_bounce_create(const int (*tri)[3], int ntri, char *message, size_t capacity);
+void rbc_bounce_destroy(RbcBounceSite *site);
+void rbc_bounce_sizes(const RbcBounceSite *site, int *out);
+int rbc_bounce_local_vertices(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *index,
+                              const RbcReport *report);
+int rbc_bounce_vertices(RbcBounceSite *site, int after, int check, const int *tags,
+                        const double (*x)[3], int n, const RbcReport *report);
+void rbc_bounce_record(RbcBounceSite *site, const RbcBounceAtoms *atoms);
+int rbc_bounce_apply(RbcBounceSite *site, const RbcBounceAtoms *atoms, double dt,
+                     int64_t *reflections, const RbcReport *report);
+int rbc_bounce_leaks(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *ids, int capacity,
+                     int64_t *count, const RbcReport *report);
+}
+
+static_assert(sizeof(RbcWallParams) == 136, "RbcWallParams layout");
+static_assert(sizeof(RbcBounceAtoms) == 120, "RbcBounceAtoms layout");
+
 #endif

@@ -28,3 +28,7 @@ pub mod angle_area;
 pub mod bond_visc;
 pub mod dihedral_bending;
 pub mod fix_volume;
+
+// Bounce-back boundaries (fix rbc/wall, fix rbc/bounce).
+pub mod fix_bounce;
+pub mod fix_wall;
