@@ -146,7 +146,10 @@ const DUMP: &str = "write_dump all custom final.dump id xu yu zu modify sort id 
 
 const CH_SIDE: f64 = 6.0;
 const CH_HEIGHT: f64 = 8.0;
-const (WALL_LO, WALL_HI, U): (f64, f64, f64) = (1.0, 7.0, 1.0);
+const WALL_LO: f64 = 1.0;
+const WALL_HI: f64 = 7.0;
+/// Velocity of the upper wall along x.
+const U: f64 = 1.0;
 const CH_DT: f64 = 0.01;
 const CH_STEPS: u64 = 300;
 
