@@ -31,3 +31,6 @@ pub mod fix_volume;
 
 // Loads of the quasi-static scenes (fix rbc/pipette).
 pub mod fix_pipette;
+// Bounce-back boundaries (fix rbc/wall, fix rbc/bounce).
+pub mod fix_bounce;
+pub mod fix_wall;
