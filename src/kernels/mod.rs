@@ -23,6 +23,7 @@ pub mod repulsion;
 pub mod coupling;
 pub mod pipette;
 pub mod patch;
+pub mod bounce;
 
 use crate::geom::Vec3;
 use thiserror::Error;
