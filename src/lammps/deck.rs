@@ -440,10 +440,8 @@ impl<'a> Plan<'a> {
         }
         if let Some(w) = model.walls {
             add("H", w.height, format!("channel height (walls at z = 0 and z = H), {}", phys(Quantity::Length, w.height, "µm", 1e6)));
-            if w.velocity_lo != 0.0 || w.velocity_hi != 0.0 {
-                add("u_lo", w.velocity_lo, format!("x velocity of the lower wall, {}", phys(Quantity::Velocity, w.velocity_lo, "µm/s", 1e6)));
-                add("u_hi", w.velocity_hi, format!("x velocity of the upper wall, {}", phys(Quantity::Velocity, w.velocity_hi, "µm/s", 1e6)));
-            }
+            add("u_lo", w.velocity_lo, format!("x velocity of the lower wall, {}", phys(Quantity::Velocity, w.velocity_lo, "µm/s", 1e6)));
+            add("u_hi", w.velocity_hi, format!("x velocity of the upper wall, {}", phys(Quantity::Velocity, w.velocity_hi, "µm/s", 1e6)));
             if w.body_force != 0.0 {
                 add("g_x", w.body_force, "body force along x on every fluid particle (pressure gradient / density)".into());
             }
@@ -801,28 +799,28 @@ impl<'a> Plan<'a> {
         w.push('\n');
     }
 
+    /// The boundaries of dynamic scenes with fluid: the membrane bounce-back, no-slip walls
+    /// with their frozen layers, and the channel's body force. `fix rbc/bounce` records the
+    /// positions before the drift, so it comes before every integrating fix (the wall layers'
+    /// `nve/noforce`, then `fix nve`); the two bounce-back fixes act in this order.
     fn walls(&self, w: &mut String) {
-        let Some(walls) = self.model.walls else {
-            return;
-        };
-        w.push_str("# ---- walls at z = 0 and z = H, frozen wall particles beyond them\n");
-        w.push_str("# MISSING: fix rbc/wall (no-slip bounce-back of the fluid at z = 0 and z = H) is not in the\n");
-        w.push_str("#          plugin yet; without it fluid particles can leave the channel in long runs.\n");
-        if walls.velocity_lo != 0.0 || walls.velocity_hi != 0.0 {
-            w.push_str("region          below block INF INF INF INF INF 0 units box\n");
-            w.push_str("region          above block INF INF INF INF ${H} INF units box\n");
-            w.push_str("group           wall_lo_region region below\n");
-            w.push_str("group           wall_hi_region region above\n");
-            w.push_str("group           wall_lo intersect wall wall_lo_region\n");
-            w.push_str("group           wall_hi intersect wall wall_hi_region\n");
-            w.push_str("fix             move_lo wall_lo move linear ${u_lo} 0 0\n");
-            w.push_str("fix             move_hi wall_hi move linear ${u_hi} 0 0\n");
+        let model = self.model;
+        if model.fluid.is_some() {
+            w.push_str("# ---- fluid bounced back off the moving bilayer; cytosol (type 3) inside, plasma (4) outside\n");
+            w.push_str("fix             bounce fluid rbc/bounce angle_type 1 inner 3 outer 4\n");
         }
-        if walls.body_force != 0.0 {
-            w.push_str("fix             flow fluid addforce ${g_x} 0 0            # pressure-driven flow\n");
+        if let Some(walls) = model.walls {
+            w.push_str("# ---- walls at z = 0 and z = H: fluid bounced back with no slip; the frozen wall particles\n");
+            w.push_str("#      beyond them keep their wall's velocity and move with it (fix nve/noforce)\n");
+            w.push_str("fix             walls fluid rbc/wall axis z lo 0 ${u_lo} 0 0 hi ${H} ${u_hi} 0 0\n");
+            w.push_str("fix             wall_layers wall nve/noforce\n");
+            if walls.body_force != 0.0 {
+                w.push_str("fix             flow fluid addforce ${g_x} 0 0            # pressure-driven flow\n");
+            }
         }
-        w.push_str("# MISSING: fix rbc/bounce (fluid particles bounced back at the membrane) is not in the plugin yet.\n");
-        w.push('\n');
+        if model.fluid.is_some() || model.walls.is_some() {
+            w.push('\n');
+        }
     }
 
     fn output(&self, w: &mut String) {
