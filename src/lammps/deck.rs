@@ -647,7 +647,9 @@ impl<'a> Plan<'a> {
         }
         w.push('\n');
         w.push_str("variable        plugin index librbc_lammps_plugin.so\n");
-        w.push_str("plugin          load ${plugin}\n\n");
+        w.push_str("plugin          load ${plugin}\n");
+        w.push_str("# folder of the data file and the trajectory (a driver running several decks sets it)\n");
+        w.push_str("variable        dir index .\n\n");
 
         w.push_str("# ---- parameters (index variables: `lmp -var NAME VALUE` overrides any of them)\n");
         for v in &self.variables {
@@ -678,9 +680,9 @@ impl<'a> Plan<'a> {
         if self.coupling() {
             w.push_str("# bilayer-cytoskeleton connections: partner, search centre, broken flag\n");
             w.push_str("fix             rbc_link all property/atom i_rbc_partner i_rbc_centre i_rbc_broken\n");
-            writeln!(w, "read_data       {name}.data fix rbc_xref NULL rbc_xref fix rbc_link NULL rbc_link").unwrap();
+            writeln!(w, "read_data       ${{dir}}/{name}.data fix rbc_xref NULL rbc_xref fix rbc_link NULL rbc_link").unwrap();
         } else {
-            writeln!(w, "read_data       {name}.data fix rbc_xref NULL rbc_xref").unwrap();
+            writeln!(w, "read_data       ${{dir}}/{name}.data fix rbc_xref NULL rbc_xref").unwrap();
         }
         w.push('\n');
         w.push_str("# ---- groups (atom types: 1 bilayer, 2 cytoskeleton, 3 cytosol, 4 plasma, 5 wall)\n");
@@ -873,7 +875,7 @@ impl<'a> Plan<'a> {
         }
         w.push_str("thermo          ${thermo_every}\n");
         if let Protocol::Dynamics { .. } = model.protocol {
-            writeln!(w, "dump            traj membrane custom ${{dump_every}} {}.lammpstrj id mol type x y z ix iy iz vx vy vz", model.scene.name).unwrap();
+            writeln!(w, "dump            traj membrane custom ${{dump_every}} ${{dir}}/{}.lammpstrj id mol type x y z ix iy iz vx vy vz", model.scene.name).unwrap();
             w.push_str("dump_modify     traj sort id\n");
         }
         w.push('\n');
@@ -902,7 +904,7 @@ impl<'a> Plan<'a> {
                     self.stage_load(w, n);
                     w.push_str("minimize        ${etol} ${ftol} ${maxiter} ${maxiter}\n");
                     let append = if k == 0 { "" } else { " modify append yes" };
-                    writeln!(w, "write_dump      membrane custom {name}.lammpstrj id mol type x y z ix iy iz{append}").unwrap();
+                    writeln!(w, "write_dump      membrane custom ${{dir}}/{name}.lammpstrj id mol type x y z ix iy iz{append}").unwrap();
                 }
             }
         }
