@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod bench_fluid;
+pub mod check;
 pub mod mesh;
 pub mod params;
 pub mod run;
@@ -39,6 +40,8 @@ pub enum Command {
     BenchFluid(bench_fluid::BenchFluidArgs),
     /// Measure a DPD fluid's viscosity by reverse Poiseuille flow (and in LAMMPS).
     Viscosity(viscosity::ViscosityArgs),
+    /// Cross-check a scene: LAMMPS with the plugin against the native engine (needs feature `lammps`).
+    Check(check::CheckArgs),
     /// Write the LAMMPS deck of a scene (data file, input deck, parameter report).
     Gen(gen::GenArgs),
 }
@@ -52,6 +55,7 @@ pub fn main() -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::BenchFluid(a) => bench_fluid::run(a),
         Command::Viscosity(a) => viscosity::run(a),
+        Command::Check(a) => check::run(a),
         Command::Gen(a) => gen::run(a),
     }
 }

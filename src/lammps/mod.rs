@@ -37,3 +37,7 @@ pub mod fix_wall;
 
 // The LAMMPS input deck of a scene (rbc gen).
 pub mod deck;
+
+// `rbc check`: a scene in LAMMPS against the native engine.
+#[cfg(feature = "lammps")]
+pub mod check;

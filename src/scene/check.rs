@@ -66,7 +66,8 @@ pub fn term_cases(model: &Model) -> Vec<TermCase> {
     term(t.global_area, "global_area", MembraneTerms { global_area: true, bilayer_ka: t.bilayer_ka, ..none });
     term(t.volume, "volume", MembraneTerms { volume: true, ..none });
     term(t.coupling_elastic, "coupling_elastic", MembraneTerms { coupling_elastic: true, ..none });
-    term(t.coupling_dissipative, "coupling_dissipative", MembraneTerms { coupling_dissipative: true, ..none });
+    // The thermostat of the connections acts only with their springs (fix rbc/coupling needs kbs).
+    term(t.coupling_dissipative, "coupling_with_friction", MembraneTerms { coupling_elastic: true, coupling_dissipative: true, ..none });
     term(t.viscosity, "viscosity", MembraneTerms { viscosity: true, ..none });
     if model.fluid.is_some() {
         let mut m = model.clone();
