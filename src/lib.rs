@@ -19,5 +19,6 @@ pub mod mesh;
 pub mod model;
 pub mod scene;
 pub mod lammps;
+pub mod observe;
 
 pub use geom::Vec3;

@@ -172,6 +172,8 @@ pub struct MembraneForces {
     f: Vec<Vec3>,
     cell_energy: Vec<f64>,
     report: Arc<Mutex<MembraneReport>>,
+    /// Each cell's reference `V0`, which [`MembraneForces::set_volume_ratio`] scales.
+    reference_volume0: Vec<f64>,
 }
 
 fn kernel_error(term: &str, step: u64) -> impl Fn(KernelError) -> EngineError + '_ {
@@ -342,6 +344,7 @@ impl MembraneForces {
             f: vec![Vec3::zeros(); nparticles],
             cell_energy: vec![0.0; ncells],
             report: Arc::new(Mutex::new(report)),
+            reference_volume0: membrane.cells.iter().map(|c| c.volume0).collect(),
         })
     }
 
@@ -494,5 +497,18 @@ impl Contribution for MembraneForces {
         }
         *self.report.lock().unwrap_or_else(|e| e.into_inner()) = report;
         Ok(tally)
+    }
+}
+
+impl MembraneForces {
+    /// Sets every cell's target volume to `ratio` times its reference `V0` (the hypotonic
+    /// swelling of the micropipette scene, raised stage by stage); 1 restores `V0`. Acts from
+    /// the next force evaluation on.
+    pub fn set_volume_ratio(&mut self, ratio: f64) -> Result<(), EngineError> {
+        if !(ratio.is_finite() && ratio > 0.0) {
+            return Err(EngineError::BadParameter(format!("target volume ratio V/V0 = {ratio} must be positive and finite")));
+        }
+        self.volume0 = self.reference_volume0.iter().map(|v0| v0 * ratio).collect();
+        Ok(())
     }
 }

@@ -1,0 +1,404 @@
+//! What each experiment reports (shared/design/experiments.md), from the membrane snapshots
+//! of a run, in physical units:
+//!
+//! - stretching: axial (along the force, x) and transverse (largest extent across it)
+//!   diameters, µm, against the force on each bead, pN;
+//! - micropipette: aspiration length `L` (µm: the bilayer's farthest point into the pipette,
+//!   from the mouth along the axis) against the suction ΔP (Pa), and per stage the binned
+//!   cytoskeleton and bilayer area ratios `A/A0` along the axis ([`Observer::profiles`]);
+//! - fluctuations: the mean height of the top surface within `sample_radius` of the cell's
+//!   axis (nm, from its start) over time, and the RMS of each sampled vertex's height about
+//!   its own mean;
+//! - tank-treading: the mean rotation angle of the bilayer's material points about the cell
+//!   centre in the shear plane (x–z), the inclination of the cell's long axis to the flow
+//!   and the cell's three axes; the tank-treading frequency is the angle's slope over 2π;
+//! - channel-flow: the cell's length along the flow and its elongation, the max and mean
+//!   bilayer–cytoskeleton connection force (pN) and the broken connections.
+
+use super::measure::{self, RotationTracker};
+use super::Table;
+use crate::kernels::coupling::{project, CouplingMap};
+use crate::mesh::Topology;
+use crate::model::cell::CellKind;
+use crate::model::units::Quantity;
+use crate::scene::native::Snapshot;
+use crate::scene::spec::Experiment;
+use crate::scene::{Load, Model, SceneError};
+use crate::Vec3;
+
+/// Fraction of the samples at the start of a dynamic run left out of its summary (the cell and
+/// the fluid settle from the initial state).
+pub const BURN_IN: f64 = 0.2;
+
+/// The bilayer–cytoskeleton connections of a two-component cell, followed sample to sample
+/// (the search centres move with the cytoskeleton as the coupling kernel's do).
+struct Connections {
+    map: CouplingMap,
+    centres: Vec<u32>,
+    kbs: f64,
+    strength: f64,
+}
+
+enum Kind {
+    Stretching,
+    Micropipette { mouth: Vec3, axis: Vec3, radius: f64, swelling_stages: usize },
+    Fluctuations { top: Vec<usize>, start_height: f64, heights: Vec<Vec<f64>> },
+    TankTreading { rotation: RotationTracker },
+    ChannelFlow { start_length: f64, connections: Option<Connections> },
+}
+
+/// The observables of one run: a table with one row per sample (per stage when
+/// quasi-static), a summary, and the plot of the main observable.
+pub struct Observer {
+    kind: Kind,
+    table: Table,
+    profiles: Option<Table>,
+    /// Vertices per network: the first `nv` membrane ids are the bilayer (or single network).
+    nv: usize,
+    per_um: f64,
+}
+
+impl Observer {
+    pub fn new(model: &Model) -> Result<Observer, SceneError> {
+        let nv = model.shape.nv();
+        let per_um = model.per_um();
+        let x0 = &model.membrane.positions[..nv];
+        let (kind, columns, profiles): (Kind, &[&str], Option<Table>) = match (&model.scene.experiment, &model.load) {
+            (Experiment::Stretching { .. }, _) => (
+                Kind::Stretching,
+                &["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations"],
+                None,
+            ),
+            (Experiment::Micropipette { swelling_stages, .. }, Load::Pipette { mouth, axis, radius }) => (
+                Kind::Micropipette { mouth: *mouth, axis: axis.normalize(), radius: *radius, swelling_stages: *swelling_stages as usize },
+                &["stage", "pressure_Pa", "target_volume_ratio", "aspiration_length_um", "length_over_radius", "volume_ratio", "iterations"],
+                Some(Table::new(&["stage", "pressure_Pa", "axial_position_um", "cytoskeleton_area_ratio", "bilayer_area_ratio"])),
+            ),
+            (Experiment::Micropipette { .. }, _) => {
+                return Err(SceneError::Engine(format!("{}: a micropipette scene without a pipette load", model.source)))
+            }
+            (Experiment::Fluctuations { sample_radius, .. }, _) => {
+                let c = measure::centroid(x0);
+                let r = sample_radius * per_um;
+                let top: Vec<usize> = (0..nv).filter(|&k| x0[k].z > c.z && (x0[k] - c).xy().norm() <= r).collect();
+                if top.is_empty() {
+                    return Err(SceneError::Engine(format!("{}: no top-surface vertex within {sample_radius} µm of the axis", model.source)));
+                }
+                let start_height = top.iter().map(|&k| x0[k].z).sum::<f64>() / top.len() as f64;
+                (
+                    Kind::Fluctuations { top, start_height, heights: Vec::new() },
+                    &["step", "time_s", "top_height_nm", "height_rms_nm", "membrane_temperature_over_kBT"],
+                    None,
+                )
+            }
+            (Experiment::TankTreading { .. }, _) => (
+                Kind::TankTreading { rotation: RotationTracker::new(0, 2) },
+                &["step", "time_s", "rotation_angle_rad", "inclination_deg", "axis_1_um", "axis_2_um", "axis_3_um"],
+                None,
+            ),
+            (Experiment::ChannelFlow { .. }, _) => (
+                Kind::ChannelFlow { start_length: measure::extent(x0, &Vec3::x()), connections: connections(model)? },
+                &["step", "time_s", "length_um", "elongation", "max_connection_force_pN", "mean_connection_force_pN", "connections_over_strength", "broken_connections"],
+                None,
+            ),
+        };
+        Ok(Observer { kind, table: Table::new(columns), profiles, nv, per_um })
+    }
+
+    /// One row per sample (per stage when quasi-static).
+    pub fn table(&self) -> &Table {
+        &self.table
+    }
+
+    /// The micropipette's area-ratio profiles along the axis, one block of rows per stage.
+    pub fn profiles(&self) -> Option<&Table> {
+        self.profiles.as_ref()
+    }
+
+    /// Header comments of the table: what is measured, in which units.
+    pub fn comments(&self, model: &Model) -> Vec<String> {
+        let head = format!("rbc run {} (native engine): {}", model.scene.name, model.scene.description);
+        let what = match &self.kind {
+            Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0",
+            Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth)",
+            Kind::Fluctuations { .. } => "top_height_nm: mean height of the top-surface bilayer vertices within sample_radius of the axis, from its start (nm); height_rms_nm: RMS of each such vertex's height about its own mean, over the samples so far (nm)",
+            Kind::TankTreading { .. } => "rotation_angle_rad: mean angle turned by the bilayer's material points about the cell centre in the x-z plane (from +x toward +z; negative for this shear); inclination_deg: long axis against the flow (x) in the x-z plane; axes: extents along the principal axes (µm)",
+            Kind::ChannelFlow { .. } => "length_um: extent along the flow (x); elongation: length / initial length; connection forces kbs·d (pN) over the connections at or below the strength σbs; connections_over_strength: kbs·d > σbs; broken_connections: as the engine counts them",
+        };
+        vec![head, what.to_string()]
+    }
+
+    /// Records a sample; returns the new row, if the sample makes one (quasi-static scenes
+    /// record only the samples that close a stage).
+    pub fn record(&mut self, model: &Model, s: &Snapshot) -> Option<&[f64]> {
+        let x = &s.x[..self.nv];
+        let um = |l: f64| l / self.per_um;
+        let seconds = model.units.to_si(Quantity::Time, s.thermo.time);
+        let volume_ratio = s.membrane.cell_volume.first().map_or(f64::NAN, |v| v / model.shape.volume);
+        let row = match &mut self.kind {
+            Kind::Stretching => {
+                let o = s.stage.as_ref()?;
+                vec![
+                    (o.index + 1) as f64,
+                    o.stage.load_physical,
+                    um(measure::extent(x, &Vec3::x())),
+                    um(measure::transverse_diameter(x, 0)),
+                    volume_ratio,
+                    o.minimize.iterations as f64,
+                ]
+            }
+            Kind::Micropipette { mouth, axis, radius, .. } => {
+                let o = s.stage.as_ref()?;
+                let axial = |p: &Vec3| (p - *mouth).dot(axis);
+                let length = x.iter().map(axial).fold(f64::NEG_INFINITY, f64::max);
+                if let Some(profiles) = &mut self.profiles {
+                    let lo = x.iter().map(axial).fold(f64::INFINITY, f64::min);
+                    let width = 0.5 * *radius;
+                    let bins = (((length - lo) / width).ceil() as usize).max(1);
+                    let m = &model.membrane;
+                    let (cyto, bilayer) = match model.kind {
+                        CellKind::TwoComponent => (&m.cytoskeleton, &m.bilayer),
+                        CellKind::OneComponent => (&m.combined, &m.combined),
+                    };
+                    let ratio = |n: &crate::model::cell::Network| measure::area_ratio_profile(&s.x, &n.triangles, &n.triangle_a0, axial, lo, width, bins);
+                    let (rc, rb) = (ratio(cyto), ratio(bilayer));
+                    for k in 0..bins {
+                        if rc[k].is_finite() || rb[k].is_finite() {
+                            profiles.rows.push(vec![(o.index + 1) as f64, o.stage.load_physical, um(lo + (k as f64 + 0.5) * width), rc[k], rb[k]]);
+                        }
+                    }
+                }
+                vec![
+                    (o.index + 1) as f64,
+                    o.stage.load_physical,
+                    o.stage.volume_ratio,
+                    um(length),
+                    length / *radius,
+                    volume_ratio,
+                    o.minimize.iterations as f64,
+                ]
+            }
+            Kind::Fluctuations { top, start_height, heights } => {
+                let h: Vec<f64> = top.iter().map(|&k| x[k].z).collect();
+                let mean = h.iter().sum::<f64>() / h.len() as f64;
+                heights.push(h);
+                let nm = |l: f64| um(l) * 1e3;
+                vec![
+                    s.thermo.step as f64,
+                    seconds,
+                    nm(mean - *start_height),
+                    nm(height_rms(heights)),
+                    s.membrane_temperature / model.params.kbt(),
+                ]
+            }
+            Kind::TankTreading { rotation } => {
+                let angle = rotation.sample(x);
+                let axes = measure::principal_axes(x);
+                vec![
+                    s.thermo.step as f64,
+                    seconds,
+                    angle,
+                    measure::inclination(x, 0, 2),
+                    um(axes.extents[0]),
+                    um(axes.extents[1]),
+                    um(axes.extents[2]),
+                ]
+            }
+            Kind::ChannelFlow { start_length, connections } => {
+                let length = measure::extent(x, &Vec3::x());
+                let (max, mean, over) = match connections {
+                    Some(c) => connection_forces(c, &s.x).unwrap_or((f64::NAN, f64::NAN, f64::NAN)),
+                    None => (0.0, 0.0, 0.0),
+                };
+                let pn = |f: f64| model.units.to_si(Quantity::Force, f) * 1e12;
+                vec![
+                    s.thermo.step as f64,
+                    seconds,
+                    um(length),
+                    length / *start_length,
+                    pn(max),
+                    pn(mean),
+                    over,
+                    s.membrane.broken_connections as f64,
+                ]
+            }
+        };
+        self.table.rows.push(row);
+        self.table.rows.last().map(|r| r.as_slice())
+    }
+
+    /// The run's result in a few lines (`name = value unit`).
+    pub fn summary(&self, model: &Model) -> Vec<String> {
+        let t = &self.table;
+        let col = |name: &str| t.column(name).unwrap_or_default();
+        let settled = |v: Vec<f64>| -> Vec<f64> {
+            let skip = (v.len() as f64 * BURN_IN).floor() as usize;
+            v[skip..].to_vec()
+        };
+        match &self.kind {
+            Kind::Stretching => col("force_pN")
+                .iter()
+                .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
+                .map(|(f, (a, tr))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm"))
+                .collect(),
+            Kind::Micropipette { swelling_stages, radius, .. } => {
+                let mut lines = vec![format!("pipette radius Rp = {:.3} µm", *radius / self.per_um)];
+                for row in t.rows.iter().skip(*swelling_stages) {
+                    lines.push(format!("ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3})", row[1], row[3], row[4]));
+                }
+                lines
+            }
+            Kind::Fluctuations { heights, top, .. } => {
+                let skip = (heights.len() as f64 * BURN_IN).floor() as usize;
+                let temperature = settled(col("membrane_temperature_over_kBT"));
+                vec![
+                    format!("height RMS = {:.3} nm over {} top vertices and {} samples (after a {:.0} % burn-in)", um(self.per_um, height_rms(&heights[skip..])) * 1e3, top.len(), heights.len() - skip, BURN_IN * 100.0),
+                    format!("membrane temperature = {:.3} kBT (mean after the burn-in)", mean(&temperature)),
+                ]
+            }
+            Kind::TankTreading { .. } => {
+                let (time, angle) = (settled(col("time_s")), settled(col("rotation_angle_rad")));
+                let mut lines = match measure::line_fit(&time, &angle) {
+                    Some(fit) => {
+                        let turns = (angle.last().unwrap_or(&0.0) - angle.first().unwrap_or(&0.0)).abs() / std::f64::consts::TAU;
+                        vec![format!(
+                            "tank-treading frequency f = {:.4} ± {:.4} Hz ({:.2} turns fitted; f = −slope/2π of the rotation angle)",
+                            -fit.slope / std::f64::consts::TAU,
+                            fit.slope_error / std::f64::consts::TAU,
+                            turns
+                        )]
+                    }
+                    None => vec!["tank-treading frequency: too few samples to fit".to_string()],
+                };
+                lines.push(format!("inclination = {:.2}° (mean after the burn-in)", mean(&settled(col("inclination_deg")))));
+                lines.push(format!(
+                    "cell axes = {:.3}, {:.3}, {:.3} µm (mean after the burn-in)",
+                    mean(&settled(col("axis_1_um"))),
+                    mean(&settled(col("axis_2_um"))),
+                    mean(&settled(col("axis_3_um")))
+                ));
+                lines
+            }
+            Kind::ChannelFlow { .. } => {
+                let last = t.rows.last().cloned().unwrap_or_default();
+                let strength = model.params.two().map(|p| model.units.to_si(Quantity::Force, p.coupling.sigma_bs) * 1e12);
+                let mut lines = vec![];
+                if last.len() == 8 {
+                    lines.push(format!("final elongation = {:.4} (length {:.3} µm)", last[3], last[2]));
+                    lines.push(format!("final connection force: max {:.3} pN, mean {:.3} pN; broken connections {}", last[4], last[5], last[7]));
+                }
+                if let Some(s) = strength {
+                    lines.push(format!("connection strength σbs = {s:.3} pN"));
+                }
+                lines
+            }
+        }
+    }
+
+    /// The main observable as `(x, y)` series for [`super::plot::line_chart`]: title, axis
+    /// labels and the named series.
+    pub fn plot_data(&self, model: &Model) -> PlotData {
+        let t = &self.table;
+        let col = |name: &str| t.column(name).unwrap_or_default();
+        let series = |label: &str, x: Vec<f64>, y: Vec<f64>| (label.to_string(), x.into_iter().zip(y).collect::<Vec<_>>());
+        let name = &model.scene.name;
+        match &self.kind {
+            Kind::Stretching => PlotData {
+                title: format!("{name}: diameters against force"),
+                x_label: "force on each bead F (pN)".into(),
+                y_label: "diameter (µm)".into(),
+                series: vec![series("axial D_A", col("force_pN"), col("axial_diameter_um")), series("transverse D_T", col("force_pN"), col("transverse_diameter_um"))],
+            },
+            Kind::Micropipette { swelling_stages, .. } => {
+                let skip = |v: Vec<f64>| v.into_iter().skip(*swelling_stages).collect::<Vec<_>>();
+                PlotData {
+                    title: format!("{name}: aspiration length against suction"),
+                    x_label: "suction pressure ΔP (Pa)".into(),
+                    y_label: "aspiration length L (µm)".into(),
+                    series: vec![series("L", skip(col("pressure_Pa")), skip(col("aspiration_length_um")))],
+                }
+            }
+            Kind::Fluctuations { .. } => PlotData {
+                title: format!("{name}: top-surface height"),
+                x_label: "time (s)".into(),
+                y_label: "height from start (nm)".into(),
+                series: vec![series("mean top height", col("time_s"), col("top_height_nm")), series("RMS so far", col("time_s"), col("height_rms_nm"))],
+            },
+            Kind::TankTreading { .. } => PlotData {
+                title: format!("{name}: membrane rotation"),
+                x_label: "time (s)".into(),
+                y_label: "rotation angle (rad)".into(),
+                series: vec![series("material points", col("time_s"), col("rotation_angle_rad"))],
+            },
+            Kind::ChannelFlow { .. } => PlotData {
+                title: format!("{name}: elongation"),
+                x_label: "time (s)".into(),
+                y_label: "length / initial length".into(),
+                series: vec![series("elongation", col("time_s"), col("elongation"))],
+            },
+        }
+    }
+}
+
+/// A chart: title, axis labels, named series of points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotData {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+fn um(per_um: f64, l: f64) -> f64 {
+    l / per_um
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// RMS over vertices and samples of each vertex's height about its own mean.
+fn height_rms(heights: &[Vec<f64>]) -> f64 {
+    let Some(first) = heights.first() else { return f64::NAN };
+    let n = heights.len() as f64;
+    let mut sum = 0.0;
+    for k in 0..first.len() {
+        let m = heights.iter().map(|h| h[k]).sum::<f64>() / n;
+        sum += heights.iter().map(|h| (h[k] - m).powi(2)).sum::<f64>();
+    }
+    (sum / (n * first.len() as f64)).sqrt()
+}
+
+/// The connections of a one-cell two-component model, with the search the coupling kernel
+/// uses (its map, built the same way); `None` for a one-component cell.
+fn connections(model: &Model) -> Result<Option<Connections>, SceneError> {
+    let (Some(p), Some(cell)) = (model.params.two(), model.membrane.cells.first()) else { return Ok(None) };
+    if cell.kind != CellKind::TwoComponent {
+        return Ok(None);
+    }
+    let bad = |e: String| SceneError::Engine(format!("connection forces: {e}"));
+    let local: Vec<[u32; 3]> = model.membrane.bilayer.triangles[cell.triangles.clone()].iter().map(|t| t.map(|v| v - cell.first)).collect();
+    let topo = Topology::build(cell.nv as usize, &local).map_err(|e| bad(e.to_string()))?;
+    let map = CouplingMap::for_cell(&local, &topo, cell.first, cell.first + cell.nv).map_err(|e| bad(e.to_string()))?;
+    let centres = map.initial_centres();
+    Ok(Some(Connections { map, centres, kbs: p.coupling.kbs, strength: p.coupling.sigma_bs }))
+}
+
+/// Max and mean `kbs d` over the connections at or below the strength, and how many exceed it
+/// (model force units).
+fn connection_forces(c: &mut Connections, x: &[Vec3]) -> Option<(f64, f64, f64)> {
+    let (mut max, mut sum, mut intact, mut over) = (0.0f64, 0.0, 0usize, 0usize);
+    for j in 0..c.map.len() {
+        let q = project(&c.map, x, j, &mut c.centres[j]).ok()?;
+        let cyto = x[c.map.connections()[j][0] as usize];
+        let f = c.kbs * (cyto - q.closest.point).norm();
+        if f > c.strength {
+            over += 1;
+        } else {
+            max = max.max(f);
+            sum += f;
+            intact += 1;
+        }
+    }
+    Some((max, if intact > 0 { sum / intact as f64 } else { 0.0 }, over as f64))
+}

@@ -1,0 +1,78 @@
+//! PNG line charts of the observables (plotters' bitmap backend). Text is drawn with the
+//! DejaVu Sans font compiled in from `assets/` (plotters' `ab_glyph` reads no system fonts).
+
+use super::experiment::PlotData;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT: &str = "sans-serif";
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const COLOURS: [RGBColor; 4] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+
+fn register_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).map_err(|_| "the bundled font is not a valid TrueType font".to_string()))
+        .clone()
+}
+
+/// The range of `values` widened by 5 % (and to a unit span around a single value).
+fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if !(lo <= hi) {
+        return None;
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
+    Some((lo - pad, hi + pad))
+}
+
+/// Draws `data` as lines with markers into a `width × height` PNG at `path`.
+pub fn line_chart(path: &Path, data: &PlotData, size: (u32, u32)) -> Result<(), String> {
+    register_font()?;
+    let points = || data.series.iter().flat_map(|(_, p)| p.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (x_range, y_range) = match (range(points().map(|p| p.0)), range(points().map(|p| p.1))) {
+        (Some(x), Some(y)) => (x, y),
+        _ => return Err(format!("{}: nothing finite to plot", data.title)),
+    };
+    let fail = |e: &dyn std::fmt::Display| format!("plotting {}: {e}", path.display());
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&data.title, (FONT, 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
+        .map_err(|e| fail(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc(data.x_label.as_str())
+        .y_desc(data.y_label.as_str())
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()
+        .map_err(|e| fail(&e))?;
+    for (k, (label, series)) in data.series.iter().enumerate() {
+        let colour = COLOURS[k % COLOURS.len()];
+        let finite: Vec<(f64, f64)> = series.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        chart
+            .draw_series(LineSeries::new(finite.iter().copied(), colour.stroke_width(2)))
+            .map_err(|e| fail(&e))?
+            .label(label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+        if finite.len() <= 60 {
+            chart.draw_series(finite.iter().map(|&p| Circle::new(p, 4, colour.filled()))).map_err(|e| fail(&e))?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 15))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|e| fail(&e))?;
+    root.present().map_err(|e| fail(&e))?;
+    Ok(())
+}

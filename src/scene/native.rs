@@ -1,0 +1,248 @@
+//! A [`Model`] run on the native engine: the one place where a scene becomes an engine
+//! [`Simulation`] (terms, boundaries, loads) and where its protocol is driven.
+//!
+//! [`simulation`] assembles, from the model alone:
+//! - the membrane with exactly `model.terms` ([`MembraneForces`]);
+//! - with fluid, the bounce-back of fluid on the bilayers ([`MembraneBounceBack`]; leaks are
+//!   counted, and reported, at every thermo sample);
+//! - with walls, their bounce-back ([`WallBounceBack`]; the frozen layers beyond them are
+//!   already in `model.initial`) and, for channel flow, the [`BodyForce`] on the fluid;
+//! - the loads (vertex-patch forces of the tweezers, the micropipette), changed per stage.
+//!
+//! Held vertices are `frozen` in `model.initial` and need nothing here.
+//!
+//! [`NativeRun::drive`] then runs the protocol: velocity Verlet for `Dynamics`, one FIRE
+//! minimisation per stage (load and target volume set first) for `QuasiStatic`, and hands
+//! [`Snapshot`]s of the membrane (and [`Progress`]) to the caller, which computes the
+//! observables ([`crate::observe`]) and writes the files.
+
+use super::model::{types, Load, Model, Protocol, Stage};
+use super::SceneError;
+use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
+use crate::engine::membrane::{MembraneForces, MembraneReport};
+use crate::engine::minimize::{minimize, Fire, MinimizeReport, StopCriteria};
+use crate::engine::walls::{BodyForce, WallBounceBack};
+use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
+use crate::kernels::Tally;
+use crate::Vec3;
+use std::sync::{Arc, Mutex};
+
+/// FIRE's initial timestep for the quasi-static stages (model time; Δt_max is ten times it).
+/// The stiff local-area and volume terms (k = 5000) bound it as they bound the dynamics' Δt.
+pub const FIRE_DT0: f64 = 5e-4;
+
+/// A force term the simulation owns but the scene still reaches between stages (to change the
+/// target volume): the simulation holds the term through this, the scene keeps the `Arc`.
+struct Shared<T>(Arc<Mutex<T>>);
+
+impl<T: Contribution> Contribution for Shared<T> {
+    fn name(&self) -> &str {
+        "shared term"
+    }
+    fn reordered(&mut self, state: &State) {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).reordered(state)
+    }
+    fn add_forces(&mut self, ctx: &ForceContext, f: &mut [Vec3]) -> Result<Tally, EngineError> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).add_forces(ctx, f)
+    }
+}
+
+/// The handles through which the stages set the load.
+enum LoadHandles {
+    None,
+}
+
+/// A scene's engine simulation with the handles its protocol and its observers need.
+pub struct NativeRun {
+    pub sim: Simulation,
+    membrane: Arc<Mutex<MembraneForces>>,
+    report: Arc<Mutex<MembraneReport>>,
+    bounce: Option<Arc<Mutex<BounceReport>>>,
+    load: LoadHandles,
+    nmembrane: usize,
+}
+
+/// The outcome of one quasi-static stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageOutcome {
+    pub index: usize,
+    pub stage: Stage,
+    pub minimize: MinimizeReport,
+}
+
+/// What the observers see at a sample: thermo, the membrane's energies and (unwrapped)
+/// positions in membrane-id order, all in model units.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub thermo: Thermo,
+    /// `Σ m v² / 3n` over the mobile membrane particles (kB = 1).
+    pub membrane_temperature: f64,
+    pub membrane: MembraneReport,
+    pub bounce: Option<BounceReport>,
+    /// Membrane positions, unwrapped, index = membrane id.
+    pub x: Vec<Vec3>,
+    /// Set for the sample that closes a quasi-static stage.
+    pub stage: Option<StageOutcome>,
+}
+
+/// How far a run is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Progress {
+    Step { step: u64, steps: u64 },
+    Iteration { stage: usize, stages: usize, iteration: u64, max_iterations: u64, max_force: f64 },
+}
+
+impl Progress {
+    /// Fraction done, 0..1 (a stage counts as done at its iteration limit).
+    pub fn fraction(&self) -> f64 {
+        match *self {
+            Progress::Step { step, steps } => step as f64 / steps.max(1) as f64,
+            Progress::Iteration { stage, stages, iteration, max_iterations, .. } => {
+                (stage as f64 + (iteration as f64 / max_iterations.max(1) as f64).min(1.0)) / stages.max(1) as f64
+            }
+        }
+    }
+}
+
+/// What [`NativeRun::drive`] reports to its caller.
+#[derive(Debug)]
+pub enum Event<'a> {
+    Sample(&'a Snapshot),
+    Progress(Progress),
+}
+
+fn engine(e: EngineError) -> SceneError {
+    SceneError::Engine(e.to_string())
+}
+
+/// The engine simulation of `model` on `threads` worker threads (see the module docs).
+pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError> {
+    let dt = match model.protocol {
+        Protocol::Dynamics { dt, .. } => dt,
+        Protocol::QuasiStatic { .. } => FIRE_DT0,
+    };
+    let settings = Settings { dt, seed: model.scene.seed, threads: threads.max(1), ..Settings::default() };
+    let mut sim = Simulation::new(model.initial.clone(), model.sim_box, model.dpd.clone(), settings).map_err(engine)?;
+    let p = &model.params;
+    let forces = MembraneForces::new(&model.membrane, p.two(), p.one(), model.terms, 0).map_err(engine)?;
+    let report = forces.report();
+    let membrane = Arc::new(Mutex::new(forces));
+    sim.add_contribution(Box::new(Shared(Arc::clone(&membrane)))).map_err(engine)?;
+    let bounce = match model.fluid {
+        Some(_) => {
+            let check_every = model.scene.run.thermo_every.max(1);
+            let b = MembraneBounceBack::new(&model.membrane, 0, types::INNER, types::OUTER, check_every, LeakPolicy::Count)
+                .map_err(engine)?;
+            let r = b.report();
+            sim.add_boundary(Box::new(b));
+            Some(r)
+        }
+        None => None,
+    };
+    if let Some(w) = &model.walls {
+        sim.add_boundary(Box::new(WallBounceBack::new(w.channel(&model.sim_box)?)));
+        if w.body_force != 0.0 {
+            let g = BodyForce::new(Vec3::new(w.body_force, 0.0, 0.0), vec![types::INNER, types::OUTER], None).map_err(engine)?;
+            sim.add_contribution(Box::new(g)).map_err(engine)?;
+        }
+    }
+    let load = match &model.load {
+        Load::None => LoadHandles::None,
+        Load::Patches { .. } | Load::Pipette { .. } => {
+            return Err(SceneError::Engine(format!(
+                "{}: the native engine has no tweezers or pipette load yet (the loads branch is not merged)",
+                model.source
+            )))
+        }
+    };
+    Ok(NativeRun { sim, membrane, report, bounce, load, nmembrane: model.nmembrane() })
+}
+
+impl NativeRun {
+    /// The membrane's state now.
+    pub fn snapshot(&self) -> Snapshot {
+        let s = self.sim.state();
+        let mut x = vec![Vec3::zeros(); self.nmembrane];
+        let (mut twice_ke, mut mobile) = (0.0, 0usize);
+        for i in 0..s.len() {
+            let id = s.ids[i] as usize;
+            if id < self.nmembrane {
+                x[id] = s.unwrapped(self.sim.sim_box(), i);
+                if !s.frozen[i] {
+                    twice_ke += s.masses[s.types[i] as usize] * s.v[i].norm_squared();
+                    mobile += 1;
+                }
+            }
+        }
+        Snapshot {
+            thermo: self.sim.thermo(),
+            membrane_temperature: if mobile > 0 { twice_ke / (3.0 * mobile as f64) } else { 0.0 },
+            membrane: self.report.lock().unwrap_or_else(|e| e.into_inner()).clone(),
+            bounce: self.bounce.as_ref().map(|b| *b.lock().unwrap_or_else(|e| e.into_inner())),
+            x,
+            stage: None,
+        }
+    }
+
+    /// Sets the target volume (a multiple of V0) and the load of a quasi-static stage.
+    pub fn set_stage(&mut self, stage: &Stage) -> Result<(), SceneError> {
+        self.membrane.lock().unwrap_or_else(|e| e.into_inner()).set_volume_ratio(stage.volume_ratio).map_err(engine)?;
+        match &self.load {
+            LoadHandles::None => {}
+        }
+        Ok(())
+    }
+
+    /// Runs `model`'s protocol: `steps` (default the scene's) steps with a sample at the start
+    /// and every `every` steps, or each stage (`steps` then overrides the iteration limit of
+    /// its minimisation) with a sample at its end.
+    pub fn drive(&mut self, model: &Model, steps: Option<u64>, every: u64, mut on: impl FnMut(Event)) -> Result<(), SceneError> {
+        match &model.protocol {
+            Protocol::Dynamics { steps: scene_steps, .. } => {
+                let total = steps.unwrap_or(*scene_steps);
+                let every = every.max(1);
+                let report_every = (total / 200).max(1);
+                self.sim.setup().map_err(engine)?;
+                on(Event::Sample(&self.snapshot()));
+                let mut step = 0;
+                while step < total {
+                    let next_sample = (step / every + 1) * every;
+                    let next_report = (step / report_every + 1) * report_every;
+                    let to = next_sample.min(next_report).min(total);
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
+                    step = to;
+                    if step % every == 0 {
+                        on(Event::Sample(&self.snapshot()));
+                    }
+                    on(Event::Progress(Progress::Step { step, steps: total }));
+                }
+            }
+            Protocol::QuasiStatic { stages, minimize: spec } => {
+                let max_iterations = steps.unwrap_or(spec.maxiter);
+                let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations };
+                let fire = Fire::standard(FIRE_DT0);
+                for (index, stage) in stages.iter().enumerate() {
+                    self.set_stage(stage)?;
+                    let minimized = minimize(&mut self.sim, &fire, &stop, |it| {
+                        if it.iteration % 50 == 0 {
+                            on(Event::Progress(Progress::Iteration {
+                                stage: index,
+                                stages: stages.len(),
+                                iteration: it.iteration,
+                                max_iterations,
+                                max_force: it.max_force,
+                            }));
+                        }
+                    })
+                    .map_err(|e| SceneError::Engine(format!("stage {} ({}): {e}", index + 1, stage.label)))?;
+                    let mut snapshot = self.snapshot();
+                    snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });
+                    on(Event::Sample(&snapshot));
+                    let done = Progress::Iteration { stage: index + 1, stages: stages.len(), iteration: 0, max_iterations, max_force: minimized.max_force };
+                    on(Event::Progress(done));
+                }
+            }
+        }
+        Ok(())
+    }
+}
