@@ -24,7 +24,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the small built-in scene (a two-component cell at rest in DPD fluid) natively.
+    /// Run a scene (built-in or a file) and write its observables, thermo, trajectory and plot.
     Run(run::RunArgs),
     /// Generate or convert a cell mesh and report its quality.
     Mesh(mesh::MeshArgs),
