@@ -7,7 +7,7 @@ mod common;
 
 use rand::{rngs::StdRng, seq::SliceRandom, Rng, SeedableRng};
 use rbc::engine::bounce::{crossing, LeakPolicy, MembraneBounceBack};
-use rbc::engine::fill::{fill, winding_number, CellSurface, FluidFill};
+use rbc::engine::fill::{winding_number, CellSurface};
 use rbc::engine::membrane::{MembraneForces, MembraneTerms};
 use rbc::engine::{Boundary, Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::coupling::{dissipative, elastic, Coupling, CouplingMap, Reaction};
@@ -17,6 +17,9 @@ use rbc::mesh::{generate, Topology};
 use rbc::model::cell::{CellKind, Membrane, Placement, ReferenceShape};
 use rbc::model::params::{Geometry, TwoComponent, TwoComponentInputs};
 use rbc::model::units::{UnitMatch, Units};
+use rbc::scene::model::types;
+use rbc::scene::native::{self, Event};
+use rbc::scene::{Model, SourcedScene, BUILTIN};
 use rbc::Vec3;
 
 const SIDE: f64 = 14.0;
@@ -259,51 +262,45 @@ fn a_particle_aimed_at_a_moving_triangle_is_reflected() {
     assert_eq!(bb.report().lock().unwrap().reflections, 1);
 }
 
-/// A two-component Nv = 500 cell at rest in DPD fluid.
+/// A two-component Nv = 500 cell at rest in DPD fluid, assembled by the scene layer: the
+/// built-in fluctuations scene with one vertex held and every membrane term of the paper on
+/// (the membrane viscosity and the connections' friction thermostat the membrane too).
 fn cell_in_fluid(steps: u64) {
+    let text = BUILTIN.iter().find(|(n, _)| *n == "fluctuations").unwrap().1.replace("fixed_fraction = 0.13", "fixed_fraction = 0.002");
+    let sourced = SourcedScene::parse(&text, "test:cell-at-rest", std::path::Path::new(".")).unwrap();
+    let mut model = Model::build(&sourced).unwrap();
+    model.terms = MembraneTerms::default();
+    model.scene.run.thermo_every = 50;
+    let (shape, kbt, nm) = (model.shape.clone(), model.params.kbt(), model.nmembrane());
     // Bilayer and cytoskeleton start coincident; their DPD pair (a = γ = 0) is never evaluated.
-    let (shape, m) = cell(500, 0.0, 1);
-    let p = params(&shape);
-    let sim_box = SimBox::cube(SIDE).unwrap();
-    let spec = FluidFill { density: 3.0, shell: 0.3, inner_type: 1, outer_type: 2, kbt: p.kbt, first_id: m.positions.len() as u32, seed: 9 };
-    let masses = vec![1.0, 1.0, 1.0];
-    let fluid = fill(&sim_box, &m, &m.positions, &masses, &spec).unwrap();
-    let inner = fluid.iter().filter(|q| q.kind == 1).count() as f64;
+    let inner = model.initial.types.iter().filter(|&&t| t == types::INNER).count() as f64;
+    let density = model.fluid.unwrap().density;
     // Inside the shell the inner fluid fills about V0 less the shell.
-    assert!(inner > 0.5 * 3.0 * shape.volume && inner < 3.0 * shape.volume, "inner {inner}, V0 {}", shape.volume);
-    let mut parts = membrane_particles(&m, p.kbt, 2);
-    parts.iter_mut().for_each(|q| q.v *= 0.0);
-    parts.extend(fluid);
-    let settings = Settings { dt: 2.5e-4, seed: 3, threads: 1, ..Settings::default() };
-    let mut sim = Simulation::new(state_of(&parts, None), sim_box, dpd_table(p.kbt), settings).unwrap();
-    let term = MembraneForces::new(&m, Some(&p), None, MembraneTerms::default(), 0).unwrap();
-    let report = term.report();
-    sim.add_contribution(Box::new(term)).unwrap();
-    let bb = MembraneBounceBack::new(&m, 0, 1, 2, 50, LeakPolicy::Error).unwrap();
-    let leaks = bb.report();
-    sim.add_boundary(Box::new(bb));
-    let nm = m.positions.len();
-    let (mut temps, mut worst_area, mut worst_volume) = (Vec::new(), 0.0f64, 0.0f64);
-    sim.run(steps, 10, |_, s| {
-        let r = report.lock().unwrap();
-        worst_area = worst_area.max((r.cell_area[0] / shape.area - 1.0).abs());
-        worst_volume = worst_volume.max((r.cell_volume[0] / shape.volume - 1.0).abs());
-        let ke: f64 = (0..s.len()).filter(|&i| (s.ids[i] as usize) < nm).map(|i| s.v[i].norm_squared()).sum();
-        temps.push(ke / (3.0 * nm as f64));
+    assert!(inner > 0.5 * density * shape.volume && inner < density * shape.volume, "inner {inner}, V0 {}", shape.volume);
+    assert_eq!(model.initial.frozen[..nm].iter().filter(|&&f| f).count(), 2, "one vertex of each network held");
+    let mut run = native::simulation(&model, 1).unwrap();
+    let (mut temps, mut worst_area, mut worst_volume, mut last_bounce) = (Vec::new(), 0.0f64, 0.0f64, None);
+    run.drive(&model, Some(steps), 10, |event| {
+        if let Event::Sample(s) = event {
+            worst_area = worst_area.max((s.membrane.cell_area[0] / shape.area - 1.0).abs());
+            worst_volume = worst_volume.max((s.membrane.cell_volume[0] / shape.volume - 1.0).abs());
+            temps.push(s.membrane_temperature);
+            last_bounce = s.bounce;
+        }
     })
     .unwrap();
-    let tm = sim.timings();
+    let tm = run.sim.timings();
     println!("per step: total {:?}, pair {:?}, membrane {:?}, integrate+bounce {:?}, neighbour {:?}",
         (tm.pair + tm.other_forces + tm.integrate + tm.neighbor) / steps as u32, tm.pair / steps as u32,
         tm.other_forces / steps as u32, tm.integrate / steps as u32, tm.neighbor / steps as u32);
-    let l = leaks.lock().unwrap();
+    let l = last_bounce.expect("a scene with fluid has bounce-back");
     assert!(l.checks >= steps / 50 && l.leaked == 0, "{l:?}");
     let burn = temps.len() / 4;
     let (mean, err) = common::block_mean(&temps[burn..], 5);
-    println!("membrane T = {mean} ± {err} (kBT {}), area {worst_area:e}, volume {worst_volume:e}, {l:?}", p.kbt);
+    println!("membrane T = {mean} ± {err} (kBT {kbt}), area {worst_area:e}, volume {worst_volume:e}, {l:?}");
     assert!(worst_area < 0.02 && worst_volume < 0.02, "area {worst_area}, volume {worst_volume}");
     // 3 % allowance for the timestep error (at Δt = 1e-3 the membrane runs 8 % hot).
-    assert!((mean - p.kbt).abs() < 4.0 * err + 0.03 * p.kbt, "membrane T {mean} ± {err}, kBT {}", p.kbt);
+    assert!((mean - kbt).abs() < 4.0 * err + 0.03 * kbt, "membrane T {mean} ± {err}, kBT {kbt}");
 }
 
 #[test]

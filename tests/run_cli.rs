@@ -1,29 +1,48 @@
-//! `rbc run` (the built-in small scene) runs to completion and writes what it promises.
+//! `rbc run` runs a scene to completion and writes what it promises.
 
 use std::process::Command;
 
+fn rbc(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rbc")).args(args).arg("-o").arg(dir).output().expect("run rbc")
+}
+
+fn rows(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines().filter(|l| !l.starts_with('#')).skip(1).map(|r| r.split(',').map(|c| c.parse().unwrap()).collect()).collect()
+}
+
 #[test]
-fn rbc_run_writes_thermo_and_trajectory() {
+fn rbc_run_without_a_scene_runs_the_default_and_writes_every_output() {
     let dir = std::env::temp_dir().join(format!("rbc-run-test-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_rbc"))
-        .args(["run", "--nv", "100", "--steps", "60", "--every", "20", "--box-side", "11", "-o"])
-        .arg(&dir)
-        .output()
-        .expect("run rbc");
+    let out = rbc(&["run", "--steps", "60"], &dir);
     assert!(out.status.success(), "rbc run failed: {}", String::from_utf8_lossy(&out.stderr));
-    let csv = std::fs::read_to_string(dir.join("thermo.csv")).unwrap();
-    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
-    assert!(rows[0].starts_with("step,time,temperature,membrane_temperature"), "{}", rows[0]);
-    assert_eq!(rows.len(), 1 + 3, "a header and one row per 20 steps");
-    for row in &rows[1..] {
-        let cols: Vec<f64> = row.split(',').map(|c| c.parse().unwrap()).collect();
-        assert!(cols.iter().all(|c| c.is_finite()), "{row}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("100.0 %"), "no progress line");
+    let observables = std::fs::read_to_string(dir.join("observables.csv")).unwrap();
+    assert!(observables.lines().any(|l| l.starts_with("step,time_s,top_height_nm,height_rms_nm")), "{observables}");
+    let o = rows(&observables);
+    assert_eq!(o.len(), 1 + 60 / 20, "the start and one row per 20 steps");
+    assert!(o.iter().flatten().all(|v| v.is_finite()));
+    let t = rows(&std::fs::read_to_string(dir.join("thermo.csv")).unwrap());
+    assert_eq!(t.len(), o.len());
+    for row in &t {
+        assert!(row.iter().all(|c| c.is_finite()), "{row:?}");
         // Area and volume ratios stay at their constraints; nothing leaks.
-        assert!((cols[10] - 1.0).abs() < 0.01 && (cols[11] - 1.0).abs() < 0.01, "{row}");
-        assert_eq!(cols[13], 0.0, "leaked particles: {row}");
+        assert!((row[13] - 1.0).abs() < 0.01 && (row[14] - 1.0).abs() < 0.01, "{row:?}");
+        assert_eq!(row[17], 0.0, "leaked particles: {row:?}");
     }
-    let xyz = std::fs::read_to_string(dir.join("trajectory.xyz")).unwrap();
-    assert_eq!(xyz.lines().next(), Some("200"), "200 membrane particles per frame");
-    assert_eq!(xyz.lines().filter(|l| l.starts_with("step")).count(), 3);
+    let traj = std::fs::read_to_string(dir.join("traj.lammpstrj")).unwrap();
+    assert_eq!(traj.lines().filter(|l| *l == "ITEM: TIMESTEP").count(), 1, "a frame at step 0 (the next is at 100)");
+    assert_eq!(traj.lines().nth(3), Some("1000"), "1000 membrane particles per frame");
+    let png = std::fs::read(dir.join("fluctuations.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn rbc_run_on_lammps_says_it_is_not_wired_yet() {
+    let dir = std::env::temp_dir().join(format!("rbc-run-lammps-{}", std::process::id()));
+    let out = rbc(&["run", "fluctuations", "--engine", "lammps"], &dir);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not wired"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rbc(&["run", "no-such-scene"], &dir);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("not a built-in scene"));
 }

@@ -16,6 +16,8 @@ use std::time::Instant;
 /// The scene `rbc run` runs when none is named, and its steps unless `--steps` says otherwise.
 pub const DEFAULT_SCENE: &str = "fluctuations";
 pub const DEFAULT_STEPS: u64 = 400;
+pub const DEFAULT_THERMO_EVERY: u64 = 20;
+pub const DEFAULT_DUMP_EVERY: u64 = 100;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Engine {
@@ -29,7 +31,8 @@ pub enum Engine {
 ///
 /// SCENE is a built-in scene (stretching, micropipette, fluctuations, tank-treading,
 /// channel-flow) or a scene file (TOML, docs/scenes.md). Without SCENE, the built-in
-/// `fluctuations` scene runs for 400 steps (about a second in a release build).
+/// `fluctuations` scene runs for 400 steps, sampled every 20 with a frame every 100
+/// (about a second in a release build).
 ///
 /// Units. Scene files are in physical units (µm, pN, Pa, Pa·s, J, K, 1/s); the engine works in
 /// the model units the scene's [units] match derives (`rbc units` prints them). The outputs
@@ -111,7 +114,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         );
     }
     let steps = args.steps.or(args.scene.is_none().then_some(DEFAULT_STEPS));
-    let sourced = SourcedScene::load(name)?;
+    let mut sourced = SourcedScene::load(name)?;
+    if args.scene.is_none() {
+        // The short default run samples often enough to show its time series.
+        sourced.scene.run.thermo_every = DEFAULT_THERMO_EVERY;
+        sourced.scene.run.dump_every = DEFAULT_DUMP_EVERY;
+    }
     let model = Model::build(&sourced)?;
     let dir = args.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&model.scene.name));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
