@@ -21,6 +21,9 @@ pub mod area;
 pub mod volume;
 pub mod repulsion;
 pub mod coupling;
+pub mod pipette;
+pub mod patch;
+pub mod bounce;
 
 use crate::geom::Vec3;
 use thiserror::Error;

@@ -28,3 +28,9 @@ pub mod angle_area;
 pub mod bond_visc;
 pub mod dihedral_bending;
 pub mod fix_volume;
+
+// Loads of the quasi-static scenes (fix rbc/pipette).
+pub mod fix_pipette;
+// Bounce-back boundaries (fix rbc/wall, fix rbc/bounce).
+pub mod fix_bounce;
+pub mod fix_wall;
