@@ -7,7 +7,9 @@
 //!   counted, and reported, at every thermo sample);
 //! - with walls, their bounce-back ([`WallBounceBack`]; the frozen layers beyond them are
 //!   already in `model.initial`) and, for channel flow, the [`BodyForce`] on the fluid;
-//! - the loads (vertex-patch forces of the tweezers, the micropipette), changed per stage.
+//! - the loads, changed per stage: the tweezers' patch forces (on the cytoskeleton partners of
+//!   the patch vertices of a two-component cell, see [`simulation`]) and the micropipette
+//!   (contact and suction on the bilayer, with the glass of [`PIPETTE_RIM_UM`] and friends).
 //!
 //! Held vertices are `frozen` in `model.initial` and need nothing here.
 //!
@@ -19,11 +21,15 @@
 use super::model::{types, Load, Model, Protocol, Stage};
 use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
+use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
 use crate::engine::minimize::{minimize, Fire, MinimizeReport, StopCriteria};
 use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
+use crate::kernels::pipette::{Contact, Pipette};
 use crate::kernels::Tally;
+use crate::model::cell::CellKind;
+use crate::model::units::{Quantity, PN_PER_UM};
 use crate::Vec3;
 use std::sync::{Arc, Mutex};
 
@@ -47,9 +53,20 @@ impl<T: Contribution> Contribution for Shared<T> {
     }
 }
 
+/// The glass of the micropipette, which the scene does not describe (µm and pN/µm): the
+/// rounded mouth's radius (half the wall thickness), the range and stiffness of its penalty
+/// contact on the bilayer ([`crate::kernels::pipette`]). The cell's rim starts 0.1 µm in
+/// front of the mouth plane, outside this range.
+pub const PIPETTE_RIM_UM: f64 = 0.1;
+pub const PIPETTE_CONTACT_RANGE_UM: f64 = 0.05;
+pub const PIPETTE_CONTACT_STIFFNESS_PN_PER_UM: f64 = 2000.0;
+
 /// The handles through which the stages set the load.
 enum LoadHandles {
     None,
+    /// Force `+F x̂` on `plus`, `−F x̂` on `minus`.
+    Patches { minus: PatchHandle, plus: PatchHandle },
+    Pipette(PipetteHandle),
 }
 
 /// A scene's engine simulation with the handles its protocol and its observers need.
@@ -148,11 +165,32 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
     }
     let load = match &model.load {
         Load::None => LoadHandles::None,
-        Load::Patches { .. } | Load::Pipette { .. } => {
-            return Err(SceneError::Engine(format!(
-                "{}: the native engine has no tweezers or pipette load yet (the loads branch is not merged)",
-                model.source
-            )))
+        Load::Patches { minus, plus } => {
+            // On a two-component cell the beads pull the cytoskeleton partners of the patch's
+            // bilayer vertices: the bilayer's edges carry no springs, so a force on bilayer
+            // vertices shears its mesh until triangles fold (at 25 pN, also with the force split
+            // between the networks), while the beads bind the cytoskeleton through
+            // transmembrane proteins.
+            let partner = match model.kind {
+                CellKind::TwoComponent => model.shape.nv() as u32,
+                CellKind::OneComponent => 0,
+            };
+            let patch = |vertices: &[u32]| PatchLoad::new(Vec3::zeros(), vertices.iter().map(|&v| v + partner).collect(), 0).map_err(engine);
+            let (minus, plus) = (patch(minus)?, patch(plus)?);
+            let handles = LoadHandles::Patches { minus: minus.handle(), plus: plus.handle() };
+            sim.add_contribution(Box::new(minus)).map_err(engine)?;
+            sim.add_contribution(Box::new(plus)).map_err(engine)?;
+            handles
+        }
+        Load::Pipette { mouth, axis, radius } => {
+            let per_um = model.per_um();
+            let pipette = Pipette::new(*mouth, *axis, *radius, PIPETTE_RIM_UM * per_um).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+            let k = model.units.to_model(Quantity::SpringConstant, PIPETTE_CONTACT_STIFFNESS_PN_PER_UM * PN_PER_UM);
+            let contact = Contact::new(k, PIPETTE_CONTACT_RANGE_UM * per_um, &pipette).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+            let term = PipetteLoad::for_membrane(&model.membrane, 0, pipette, contact, 0.0).map_err(engine)?;
+            let handle = term.handle();
+            sim.add_contribution(Box::new(term)).map_err(engine)?;
+            LoadHandles::Pipette(handle)
         }
     };
     Ok(NativeRun { sim, membrane, report, bounce, load, nmembrane: model.nmembrane() })
@@ -189,6 +227,11 @@ impl NativeRun {
         self.membrane.lock().unwrap_or_else(|e| e.into_inner()).set_volume_ratio(stage.volume_ratio).map_err(engine)?;
         match &self.load {
             LoadHandles::None => {}
+            LoadHandles::Patches { minus, plus } => {
+                plus.set_force(Vec3::new(stage.load, 0.0, 0.0)).map_err(engine)?;
+                minus.set_force(Vec3::new(-stage.load, 0.0, 0.0)).map_err(engine)?;
+            }
+            LoadHandles::Pipette(p) => p.set_pressure(stage.load).map_err(engine)?,
         }
         Ok(())
     }
