@@ -3,7 +3,9 @@
 //! test physics that a wrong assembly would break.
 
 use rbc::engine::State;
+use rbc::observe::measure::{extent, transverse_diameter};
 use rbc::observe::{thermo, Observer};
+use rbc::Vec3;
 use rbc::scene::model::types;
 use rbc::scene::native::{self, Event, Snapshot};
 use rbc::scene::{Model, SourcedScene, Walls, BUILTIN};
@@ -141,4 +143,47 @@ fn channel_flow_pushes_the_fluid_downstream_and_holds_the_attachment() {
     let x0 = &snapshots[0].x;
     let end = &snapshots.last().unwrap().x;
     assert!(m.fixed.iter().all(|&k| x0[k as usize] == end[k as usize]), "the attachment moved");
+}
+
+#[test]
+fn stretching_keeps_the_reference_diameters_at_zero_force_and_lengthens_with_force() {
+    let m = model("stretching", &[("nv = 500", "nv = 200"), ("forces = [0.0, 25.0, 50.0, 100.0, 150.0, 200.0]", "forces = [0.0, 40.0, 80.0]")]);
+    let (observer, snapshots, _) = run(&m, 5000, 1);
+    assert_finite(&m, &observer, &snapshots, 3);
+    let t = observer.table();
+    let (axial, transverse) = (t.column("axial_diameter_um").unwrap(), t.column("transverse_diameter_um").unwrap());
+    // The reference shape's diameters, from the mesh (µm).
+    let mesh = &m.shape.mesh.vertices;
+    let (d_axial, d_transverse) = (extent(mesh, &Vec3::x()) / m.per_um(), transverse_diameter(mesh, 0) / m.per_um());
+    println!("mesh {d_axial} × {d_transverse} µm; stages {axial:?} × {transverse:?}");
+    // At F = 0 the cell only relaxes its bending (the reference shape is no bending minimum
+    // for θ0 = 0): within 2 %.
+    assert!((axial[0] / d_axial - 1.0).abs() < 0.02 && (transverse[0] / d_transverse - 1.0).abs() < 0.02);
+    assert!(axial[1] > axial[0] * 1.03 && axial[2] > axial[1], "axial diameter must grow with F: {axial:?}");
+    assert!(transverse[1] < transverse[0] && transverse[2] < transverse[1], "transverse diameter must shrink: {transverse:?}");
+    // The area and volume constraints hold under load.
+    let last = snapshots.last().unwrap();
+    assert!((last.membrane.cell_volume[0] / m.shape.volume - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn micropipette_swells_to_each_target_volume_and_reports_the_aspiration() {
+    let m = model(
+        "micropipette",
+        &[("nv = 500", "nv = 200"), ("pressures = [0.0, 20.0, 40.0, 60.0, 80.0, 100.0]", "pressures = [0.0, 50.0]"), ("swelling_stages = 4", "swelling_stages = 2")],
+    );
+    let (observer, snapshots, _) = run(&m, 4000, 1);
+    assert_finite(&m, &observer, &snapshots, 4);
+    let t = observer.table();
+    let (target, reached) = (t.column("target_volume_ratio").unwrap(), t.column("volume_ratio").unwrap());
+    assert_eq!(target[..2], [1.1, 1.2]);
+    for (a, b) in target.iter().zip(&reached) {
+        assert!((b / a - 1.0).abs() < 0.005, "target V/V0 {a}, reached {b}");
+    }
+    let profiles = observer.profiles().unwrap();
+    assert!(profiles.rows.len() > 4 && profiles.rows.iter().all(|r| r[..3].iter().all(|v| v.is_finite())));
+    // Unloaded, the bilayer keeps its triangles' areas (local area constraint): A/A0 ≈ 1 per bin.
+    for r in profiles.rows.iter().filter(|r| r[0] == 1.0 && r[4].is_finite()) {
+        assert!((r[4] - 1.0).abs() < 0.05, "bilayer A/A0 {r:?}");
+    }
 }
