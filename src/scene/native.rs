@@ -9,7 +9,7 @@
 //!   already in `model.initial`) and, for channel flow, the [`BodyForce`] on the fluid;
 //! - the loads, changed per stage: the tweezers' patch forces (on the cytoskeleton partners of
 //!   the patch vertices of a two-component cell, see [`simulation`]) and the micropipette
-//!   (contact and suction on the bilayer, with the glass of [`PIPETTE_RIM_UM`] and friends).
+//!   (contact and suction on the bilayer, with the glass of [`PIPETTE_RIM_PER_RADIUS`] and friends).
 //!
 //! Held vertices are `frozen` in `model.initial` and need nothing here.
 //!
@@ -29,7 +29,6 @@ use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulatio
 use crate::kernels::pipette::{Contact, Pipette};
 use crate::kernels::Tally;
 use crate::model::cell::CellKind;
-use crate::model::units::{Quantity, PN_PER_UM};
 use crate::Vec3;
 use std::sync::{Arc, Mutex};
 
@@ -53,13 +52,14 @@ impl<T: Contribution> Contribution for Shared<T> {
     }
 }
 
-/// The glass of the micropipette, which the scene does not describe (µm and pN/µm): the
-/// rounded mouth's radius (half the wall thickness), the range and stiffness of its penalty
-/// contact on the bilayer ([`crate::kernels::pipette`]). The cell's rim starts 0.1 µm in
-/// front of the mouth plane, outside this range.
-pub const PIPETTE_RIM_UM: f64 = 0.1;
-pub const PIPETTE_CONTACT_RANGE_UM: f64 = 0.05;
-pub const PIPETTE_CONTACT_STIFFNESS_PN_PER_UM: f64 = 2000.0;
+/// The glass of the micropipette, which the scene does not describe, as the LAMMPS deck writer
+/// sets it (src/lammps/deck.rs) so that both back ends run the same pipette: the rounded
+/// mouth's radius (half the wall thickness) and the contact range as fractions of the inner
+/// radius Rp, and the contact stiffness (model units) of its penalty contact on the bilayer
+/// ([`crate::kernels::pipette`]).
+pub const PIPETTE_RIM_PER_RADIUS: f64 = 0.25;
+pub const PIPETTE_CONTACT_RANGE_PER_RADIUS: f64 = 0.1;
+pub const PIPETTE_CONTACT_STIFFNESS: f64 = 5000.0;
 
 /// The handles through which the stages set the load.
 enum LoadHandles {
@@ -183,10 +183,9 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
             handles
         }
         Load::Pipette { mouth, axis, radius } => {
-            let per_um = model.per_um();
-            let pipette = Pipette::new(*mouth, *axis, *radius, PIPETTE_RIM_UM * per_um).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
-            let k = model.units.to_model(Quantity::SpringConstant, PIPETTE_CONTACT_STIFFNESS_PN_PER_UM * PN_PER_UM);
-            let contact = Contact::new(k, PIPETTE_CONTACT_RANGE_UM * per_um, &pipette).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+            let pipette = Pipette::new(*mouth, *axis, *radius, PIPETTE_RIM_PER_RADIUS * radius).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+            let contact = Contact::new(PIPETTE_CONTACT_STIFFNESS, PIPETTE_CONTACT_RANGE_PER_RADIUS * radius, &pipette)
+                .map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
             let term = PipetteLoad::for_membrane(&model.membrane, 0, pipette, contact, 0.0).map_err(engine)?;
             let handle = term.handle();
             sim.add_contribution(Box::new(term)).map_err(engine)?;
