@@ -63,6 +63,7 @@ FixRBCBounce::FixRBCBounce(LAMMPS *lmp, int narg, char **arg) :
   size_vector = 2;
   global_freq = 1;
   extvector = 0;
+  restart_global = 1;
 }
 
 FixRBCBounce::~FixRBCBounce()
@@ -281,4 +282,26 @@ double FixRBCBounce::compute_vector(int n)
   bigint all = 0;
   MPI_Allreduce(&reflections_local, &all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
   return static_cast<double>(all);
+}
+
+/* The restart file keeps the bounce count (all ranks) and the latest leak count, so that f_ID
+   goes on counting after read_restart and a fix of the same ID and style. */
+
+void FixRBCBounce::write_restart(FILE *fp)
+{
+  bigint counts[2] = {0, leaked};
+  MPI_Allreduce(&reflections_local, &counts[0], 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (comm->me == 0) {
+    const int size = sizeof(counts);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(counts, sizeof(bigint), 2, fp);
+  }
+}
+
+void FixRBCBounce::restart(char *buf)
+{
+  bigint counts[2];
+  std::memcpy(counts, buf, sizeof(counts));
+  reflections_local = comm->me == 0 ? counts[0] : 0;
+  leaked = counts[1];
 }

@@ -25,6 +25,8 @@ class FixRBCBounce : public Fix {
   void initial_integrate(int) override;
   void post_integrate() override;
   double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
 
  protected:
   int angle_type, inner_type, outer_type;

@@ -31,7 +31,8 @@ static_assert(sizeof(tagint) == sizeof(int), "the Rust side reads atom IDs as 32
 
 FixRBCCoupling::FixRBCCoupling(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), angle_type(0), params{}, site(nullptr), stale(true), nmax(0),
-    fbuf(nullptr), energy_local(0.0), partner_index(-1), centre_index(-1), broken_index(-1)
+    fbuf(nullptr), energy_local(0.0), partner_index(-1), centre_index(-1), broken_index(-1), eflag_caller(0),
+    peratom(lmp->memory), sending_peratom(false)
 {
   const std::string usage =
       "fix ID group rbc/coupling angle_type N kbs K [sigma_bs S] [reaction exact|one_third] "
@@ -96,8 +97,10 @@ FixRBCCoupling::FixRBCCoupling(LAMMPS *lmp, int narg, char **arg) :
   extvector = 0;
   energy_global_flag = 1;
   virial_global_flag = 1;
+  energy_peratom_flag = 1;
+  virial_peratom_flag = 1;
   thermo_virial = 1;
-  comm_reverse = 3;
+  comm_reverse = RbcPerAtom::COLUMNS;    // the larger of the two buffers it sends back
 }
 
 FixRBCCoupling::~FixRBCCoupling()
@@ -108,7 +111,7 @@ FixRBCCoupling::~FixRBCCoupling()
 
 int FixRBCCoupling::setmask()
 {
-  return POST_NEIGHBOR | MIN_POST_NEIGHBOR | POST_FORCE | MIN_POST_FORCE;
+  return POST_NEIGHBOR | MIN_POST_NEIGHBOR | PRE_REVERSE | MIN_PRE_REVERSE | POST_FORCE | MIN_POST_FORCE;
 }
 
 void FixRBCCoupling::init()
@@ -198,6 +201,24 @@ void FixRBCCoupling::min_post_neighbor()
   stale = true;
 }
 
+/* LAMMPS passes the step's eflag to pre_reverse only (as for fix cmap); post_force reads it for
+   the per-atom energy. */
+
+void FixRBCCoupling::setup_pre_reverse(int eflag, int /*vflag*/)
+{
+  eflag_caller = eflag;
+}
+
+void FixRBCCoupling::pre_reverse(int eflag, int /*vflag*/)
+{
+  eflag_caller = eflag;
+}
+
+void FixRBCCoupling::min_pre_reverse(int eflag, int /*vflag*/)
+{
+  eflag_caller = eflag;
+}
+
 void FixRBCCoupling::post_force(int vflag)
 {
   couple(vflag, params.thermostat);
@@ -231,7 +252,9 @@ RbcCouplingAtoms FixRBCCoupling::atoms_view()
 
 void FixRBCCoupling::couple(int vflag, int thermostat)
 {
-  v_init(vflag);
+  ev_init(eflag_caller, vflag);
+  eflag_caller = 0;
+  const bool per_atom = eflag_atom || vflag_atom;
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
   if (atom->nmax > nmax) {
@@ -247,14 +270,22 @@ void FixRBCCoupling::couple(int vflag, int thermostat)
     stale = false;
   }
   if (nall > 0) memset(&fbuf[0][0], 0, sizeof(double) * 3 * nall);
+  if (per_atom) peratom.prepare(atom->nmax, nall);
   RbcCouplingOut out{};
   if (rbc_coupling_compute(site, &atoms, &params, thermostat, update->dt,
-                           nall > 0 ? reinterpret_cast<double(*)[3]>(fbuf[0]) : nullptr, &out,
-                           &rep) != RBC_OK)
+                           nall > 0 ? reinterpret_cast<double(*)[3]>(fbuf[0]) : nullptr,
+                           per_atom ? peratom.energy_rows() : nullptr,
+                           per_atom ? peratom.virial_rows() : nullptr, &out, &rep) != RBC_OK)
     error->one(FLERR, message);
 
-  // The reactions on ghost bilayer atoms go to their owners.
-  comm->reverse_comm(this);
+  // The reactions on ghost bilayer atoms, and their per-atom shares, go to their owners.
+  comm->reverse_comm(this, 3);
+  if (per_atom) {
+    sending_peratom = true;
+    comm->reverse_comm(this, RbcPerAtom::COLUMNS);
+    sending_peratom = false;
+    peratom.add_to(eflag_atom ? eatom : nullptr, vflag_atom ? vatom : nullptr, nlocal);
+  }
   double **f = atom->f;
   for (int i = 0; i < nlocal; i++)
     for (int k = 0; k < 3; k++) f[i][k] += fbuf[i][k];
@@ -266,6 +297,7 @@ void FixRBCCoupling::couple(int vflag, int thermostat)
 
 int FixRBCCoupling::pack_reverse_comm(int n, int first, double *buf)
 {
+  if (sending_peratom) return peratom.pack(n, first, buf);
   int m = 0;
   for (int i = first; i < first + n; i++)
     for (int k = 0; k < 3; k++) buf[m++] = fbuf[i][k];
@@ -274,6 +306,10 @@ int FixRBCCoupling::pack_reverse_comm(int n, int first, double *buf)
 
 void FixRBCCoupling::unpack_reverse_comm(int n, int *list, double *buf)
 {
+  if (sending_peratom) {
+    peratom.unpack(n, list, buf);
+    return;
+  }
   int m = 0;
   for (int i = 0; i < n; i++)
     for (int k = 0; k < 3; k++) fbuf[list[i]][k] += buf[m++];
@@ -309,5 +345,5 @@ double FixRBCCoupling::compute_vector(int n)
 
 double FixRBCCoupling::memory_usage()
 {
-  return 3.0 * nmax * sizeof(double);
+  return 3.0 * nmax * sizeof(double) + peratom.memory_usage();
 }

@@ -8,6 +8,7 @@
 
 #include "fix.h"
 #include "rbc_kernels.h"
+#include "rbc_peratom.h"
 
 namespace LAMMPS_NS {
 
@@ -21,6 +22,9 @@ class FixRBCCoupling : public Fix {
   void min_setup(int) override;
   void post_neighbor() override;
   void min_post_neighbor() override;
+  void setup_pre_reverse(int, int) override;
+  void pre_reverse(int, int) override;
+  void min_pre_reverse(int, int) override;
   void post_force(int) override;
   void min_post_force(int) override;
   double compute_scalar() override;
@@ -38,6 +42,9 @@ class FixRBCCoupling : public Fix {
   double **fbuf;               // coupling forces on owned and ghost atoms, reverse-communicated
   double energy_local;         // elastic energy of this rank's connections, last compute
   int partner_index, centre_index, broken_index;    // atom->ivector of fix property/atom
+  int eflag_caller;            // the step's eflag, seen in pre_reverse (post_force gets none)
+  RbcPerAtom peratom;          // per-atom shares of owned and ghost atoms, when asked for
+  bool sending_peratom;        // which buffer the reverse communication carries
 
   void gather_triangles();
   void couple(int vflag, int thermostat);

@@ -26,7 +26,8 @@ const char *const USAGE = "fix ID group rbc/pipette angle-type mouth mx my mz ax
 }    // namespace
 
 FixRBCPipette::FixRBCPipette(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), angle_type(0), coeff{}, length(0.0), local{}, total{}, reduced(false)
+    Fix(lmp, narg, arg), angle_type(0), coeff{}, length(0.0), local{}, total{}, reduced(false),
+    peratom(lmp->memory)
 {
   if (narg < 4) error->all(FLERR, "Fix rbc/pipette: too few arguments; usage: {}", USAGE);
   angle_type = utils::inumeric(FLERR, arg[3], false, lmp);
@@ -71,6 +72,9 @@ FixRBCPipette::FixRBCPipette(LAMMPS *lmp, int narg, char **arg) :
   global_freq = 1;
   energy_global_flag = 1;
   virial_global_flag = 1;
+  energy_peratom_flag = 1;
+  virial_peratom_flag = 1;
+  comm_reverse = RbcPerAtom::COLUMNS;
   // An external load, as LAMMPS's walls: energy and virial reach thermo and minimize only with
   // fix_modify energy yes / virial yes.
   dynamic_group_allow = 0;
@@ -107,27 +111,29 @@ int FixRBCPipette::modify_param(int narg, char **arg)
   return 2;
 }
 
-void FixRBCPipette::setup_pre_reverse(int /*eflag*/, int vflag)
+void FixRBCPipette::setup_pre_reverse(int eflag, int vflag)
 {
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
-void FixRBCPipette::pre_reverse(int /*eflag*/, int vflag)
+void FixRBCPipette::pre_reverse(int eflag, int vflag)
 {
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
-void FixRBCPipette::min_pre_reverse(int /*eflag*/, int vflag)
+void FixRBCPipette::min_pre_reverse(int eflag, int vflag)
 {
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
 /* One force evaluation: this rank's largest axial coordinate, one MPI_Allreduce (MAX) for the
    aspiration length, then the contact and suction forces and this rank's virial. */
 
-void FixRBCPipette::apply(int vflag)
+void FixRBCPipette::apply(int eflag, int vflag)
 {
-  v_init(vflag);
+  ev_init(eflag, vflag);
+  const bool per_atom = eflag_atom || vflag_atom;
+  if (per_atom) peratom.prepare(atom->nmax, atom->nlocal + atom->nghost);
   char message[MESSAGE_CAPACITY];
   const RbcReport rep{atom->tag, atom->nlocal + atom->nghost, update->ntimestep, message, sizeof(message)};
 
@@ -154,7 +160,9 @@ void FixRBCPipette::apply(int vflag)
                             neighbor->nanglelist ? reinterpret_cast<const int(*)[4]>(neighbor->anglelist[0])
                                                  : nullptr,
                             neighbor->nanglelist,
-                            angle_type};
+                            angle_type,
+                            per_atom ? peratom.energy_rows() : nullptr,
+                            per_atom ? peratom.virial_rows() : nullptr};
 
   double mine = 0.0;
   if (rbc_fix_pipette_length(&coeff, &a, &mine, &rep) != RBC_OK) error->one(FLERR, message);
@@ -167,6 +175,21 @@ void FixRBCPipette::apply(int vflag)
   reduced = false;
   if (vflag_global)
     for (int k = 0; k < 6; k++) virial[k] += local[1 + k];
+  if (per_atom) {
+    // With newton_bond on, ghost atoms got suction shares: send them to their owners.
+    if (force->newton_bond) comm->reverse_comm(this);
+    peratom.add_to(eflag_atom ? eatom : nullptr, vflag_atom ? vatom : nullptr, nlocal);
+  }
+}
+
+int FixRBCPipette::pack_reverse_comm(int n, int first, double *buf)
+{
+  return peratom.pack(n, first, buf);
+}
+
+void FixRBCPipette::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  peratom.unpack(n, list, buf);
 }
 
 void FixRBCPipette::reduce()

@@ -10,6 +10,7 @@
 
 #include "fix.h"
 #include "rbc_kernels.h"
+#include "rbc_peratom.h"
 
 #include <vector>
 
@@ -26,6 +27,8 @@ class FixRBCPipette : public Fix {
   int modify_param(int, char **) override;
   double compute_scalar() override;
   double compute_vector(int) override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
 
  protected:
   int angle_type;
@@ -36,7 +39,9 @@ class FixRBCPipette : public Fix {
   bool reduced;
   std::vector<double> shift;             // per owned atom, 3 doubles: unwrapping lattice vector
 
-  void apply(int vflag);
+  RbcPerAtom peratom;                    // shares of owned and ghost atoms, when asked for
+
+  void apply(int eflag, int vflag);
   void check_coeff();
   void reduce();
 };

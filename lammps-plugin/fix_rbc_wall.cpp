@@ -3,6 +3,7 @@
 #include "fix_rbc_wall.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "update.h"
@@ -58,6 +59,7 @@ FixRBCWall::FixRBCWall(LAMMPS *lmp, int narg, char **arg) :
   scalar_flag = 1;
   global_freq = 1;
   extscalar = 0;
+  restart_global = 1;
 }
 
 int FixRBCWall::setmask()
@@ -100,6 +102,27 @@ void FixRBCWall::post_integrate()
                      groupbit, nlocal, update->dt, &count, &rep) != RBC_OK)
     error->one(FLERR, message);
   bounces_local += count;
+}
+
+/* The restart file keeps the bounce count (all ranks), so that f_ID goes on counting after
+   read_restart and a fix of the same ID and style. */
+
+void FixRBCWall::write_restart(FILE *fp)
+{
+  bigint all = 0;
+  MPI_Allreduce(&bounces_local, &all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (comm->me == 0) {
+    const int size = sizeof(bigint);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(&all, sizeof(bigint), 1, fp);
+  }
+}
+
+void FixRBCWall::restart(char *buf)
+{
+  bigint all;
+  std::memcpy(&all, buf, sizeof(bigint));
+  bounces_local = comm->me == 0 ? all : 0;
 }
 
 /* The number of bounces since the fix was defined, all ranks. */

@@ -18,6 +18,8 @@ class FixRBCWall : public Fix {
   void init() override;
   void post_integrate() override;
   double compute_scalar() override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
 
  protected:
   RbcWallParams params;

@@ -115,9 +115,12 @@ RbcCouplingSite *rbc_coupling_create(const int (*tri)[3], int ntri, char *messag
 void rbc_coupling_destroy(RbcCouplingSite *site);
 int rbc_coupling_check_params(const RbcCouplingParams *params, char *message, size_t capacity);
 int rbc_coupling_rebuild(RbcCouplingSite *site, const RbcCouplingAtoms *atoms, const RbcReport *report);
+/* eatom, vatom: nall rows each, or null; a quarter of each connection's elastic energy and virial
+   to each of its four atoms (owned or ghost). */
 int rbc_coupling_compute(RbcCouplingSite *site, const RbcCouplingAtoms *atoms,
                          const RbcCouplingParams *params, int thermostat, double dt, double (*f)[3],
-                         RbcCouplingOut *out, const RbcReport *report);
+                         double *eatom, double (*vatom)[6], RbcCouplingOut *out,
+                         const RbcReport *report);
 }
 
 /* ---- Membrane styles (src/lammps/{dihedral_bending,angle_area,fix_volume,bond_visc}.rs) ---- */
@@ -248,6 +251,8 @@ struct RbcFixPipetteArgs {
   int groupbit, nlocal, nall, newton_bond;
   const int (*anglelist)[4];
   int nanglelist, angle_type;
+  double *eatom;            /* nall, or null: each atom's contact energy, accumulated into */
+  double (*vatom)[6];       /* nall rows, or null: (x - mouth) x f of the fix's forces on it */
 };
 
 /* Written by rbc_fix_pipette_forces: energy, virial[6], suction force[3], contact force[3]. */
@@ -260,7 +265,7 @@ int rbc_fix_pipette_forces(const RbcPipetteCoeff *coeff, const RbcFixPipetteArgs
                            double *out, const RbcReport *report);
 }
 static_assert(sizeof(RbcPipetteCoeff) == 88, "RbcPipetteCoeff layout");
-static_assert(sizeof(RbcFixPipetteArgs) == 64, "RbcFixPipetteArgs layout");
+static_assert(sizeof(RbcFixPipetteArgs) == 80, "RbcFixPipetteArgs layout");
 /* ---- Bounce-back boundaries (src/lammps/{fix_wall,fix_bounce}.rs) ---- */
 
 extern "C" {

@@ -101,3 +101,53 @@ pub unsafe fn vec3s<'a>(p: *const [f64; 3], n: usize) -> &'a [Vec3] {
 pub unsafe fn vec3s_mut<'a>(p: *mut [f64; 3], n: usize) -> &'a mut [Vec3] {
     slice_mut(p as *mut Vec3, n)
 }
+
+/// The virial of a force `f` acting at `r`, `r ⊗ f` in LAMMPS's order xx yy zz xy xz yz.
+#[inline]
+pub fn outer(r: &Vec3, f: &Vec3) -> [f64; 6] {
+    [r.x * f.x, r.y * f.y, r.z * f.z, r.x * f.y, r.x * f.z, r.y * f.z]
+}
+
+/// A fix's per-atom energy and virial for `compute pe/atom` and `compute stress/atom`: arrays of
+/// owned then ghost atoms that the C++ class zeroes, passes (or passes null when LAMMPS did not
+/// ask for them on this step), sends back to the owners of ghost rows and adds to the fix's
+/// `eatom`/`vatom`. Adding to a missing array does nothing.
+pub struct PerAtom<'a> {
+    energy: &'a mut [f64],
+    virial: &'a mut [[f64; 6]],
+}
+
+impl<'a> PerAtom<'a> {
+    /// Neither array.
+    pub fn none() -> PerAtom<'a> {
+        PerAtom { energy: &mut [], virial: &mut [] }
+    }
+
+    /// # Safety
+    /// Each pointer is null or points to `n` writable elements that outlive `'a`.
+    pub unsafe fn new(energy: *mut f64, virial: *mut [f64; 6], n: usize) -> PerAtom<'a> {
+        PerAtom {
+            energy: if energy.is_null() { &mut [] } else { slice_mut(energy, n) },
+            virial: if virial.is_null() { &mut [] } else { slice_mut(virial, n) },
+        }
+    }
+
+    /// Whether either array was asked for.
+    pub fn wanted(&self) -> bool {
+        !self.energy.is_empty() || !self.virial.is_empty()
+    }
+
+    #[inline]
+    pub fn add_energy(&mut self, i: usize, e: f64) {
+        if let Some(slot) = self.energy.get_mut(i) {
+            *slot += e;
+        }
+    }
+
+    #[inline]
+    pub fn add_virial(&mut self, i: usize, w: &[f64; 6]) {
+        if let Some(slot) = self.virial.get_mut(i) {
+            slot.iter_mut().zip(w).for_each(|(s, v)| *s += v);
+        }
+    }
+}

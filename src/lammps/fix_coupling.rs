@@ -21,7 +21,7 @@
 //! could miss a triangle held by no rank's ghosts here. The forces land on owned and ghost atoms
 //! of a buffer the C++ class sends back with a reverse communication.
 
-use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{outer, slice, slice_mut, vec3s, vec3s_mut, write_message, PerAtom, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::Vec3;
 use crate::kernels::coupling::{self, dissipative::Thermostat, elastic, Candidate, Coupling, CouplingMap, Projections, Reaction};
 use crate::kernels::{KernelError, Tally};
@@ -129,6 +129,9 @@ pub enum CouplingFault {
     /// The search of the connection of `atom` ended at a centre whose patch this rank does not
     /// hold completely.
     CentreBeyondGhosts { atom: usize, centre: i32 },
+    /// Per-atom output was asked for while the cytoskeleton atom `atom` of a connection is also
+    /// a bilayer triangle corner, so the force of its own connection cannot be told apart.
+    PerAtomUndefined { atom: usize },
 }
 
 /// One image of each bilayer triangle this rank holds, and the search patches.
@@ -140,6 +143,8 @@ pub struct LocalMesh {
     patch_complete: Vec<bool>,
     /// Owned cytoskeleton atom of each connection.
     atom: Vec<u32>,
+    /// A connection's cytoskeleton atom that is also a bilayer vertex here, if any.
+    cyto_on_bilayer: Option<u32>,
     centres: Vec<u32>,
     broken: Vec<bool>,
     work: Projections,
@@ -327,8 +332,9 @@ impl LocalMesh {
             atom.push(i as u32);
         }
         let n = connections.len();
+        let cyto_on_bilayer = atom.iter().copied().find(|&i| is_vertex(i));
         let map = CouplingMap::from_parts(connections, vertices, tris, offsets, candidates).map_err(CouplingFault::Kernel)?;
-        Ok(LocalMesh { map, vertex_tag, patch_complete, atom, centres, broken: vec![false; n], work: Projections::new() })
+        Ok(LocalMesh { map, vertex_tag, patch_complete, atom, cyto_on_bilayer, centres, broken: vec![false; n], work: Projections::new() })
     }
 
     /// Number of connections computed here.
@@ -344,6 +350,12 @@ impl LocalMesh {
     /// this rank's connections, added to `f` (owned and ghost atoms); breaks connections past
     /// σbs and moves the search centres, writing both back into `state`. Returns the tally
     /// (elastic energy; virial of all forces) and how many connections broke now.
+    ///
+    /// Into `per_atom` (when asked for) each intact connection gives a quarter of its elastic
+    /// energy and of its virial to each of its four atoms (the cytoskeleton atom and the three
+    /// corners of the bilayer triangle holding its closest point `q`), owned or ghost. The
+    /// virial of a connection whose forces are `F` on `p` and `-w_k F` on the corners is
+    /// `(p - Σ w_k x_k) ⊗ F`, with `F` read off the force the connection added to `p`.
     #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &mut self,
@@ -355,7 +367,13 @@ impl LocalMesh {
         step: u64,
         state: &mut ConnectionState,
         f: &mut [Vec3],
+        per_atom: &mut PerAtom,
     ) -> Result<(Tally, usize), CouplingFault> {
+        let wanted = per_atom.wanted() && !self.atom.is_empty();
+        if let (true, Some(i)) = (wanted, self.cyto_on_bilayer) {
+            return Err(CouplingFault::PerAtomUndefined { atom: i as usize });
+        }
+        let before: Vec<Vec3> = if wanted { self.atom.iter().map(|&i| f.get(i as usize).copied().unwrap_or_else(Vec3::zeros)).collect() } else { vec![] };
         let (tally, newly_broken) = match thermostat {
             Some(th) => {
                 let out = coupling::accumulate(
@@ -377,6 +395,12 @@ impl LocalMesh {
                 (tally, out.elastic.newly_broken)
             }
             None => {
+                if wanted {
+                    // The projections the elastic driver will find (the same search from the
+                    // same centres), kept for the per-atom shares.
+                    let mut centres = self.centres.clone();
+                    coupling::project_all(&self.map, x, &self.broken, &mut centres, &mut self.work).map_err(|e| self.search_fault(e))?;
+                }
                 let out = elastic::accumulate(params, &self.map, x, &mut self.broken, &mut self.centres, f)
                     .map_err(|e| self.search_fault(e))?;
                 (out.tally, out.newly_broken)
@@ -393,7 +417,27 @@ impl LocalMesh {
         for &j in &newly_broken {
             state.broken[self.atom[j as usize] as usize] = 1;
         }
+        if wanted {
+            self.share_per_atom(params, x, f, &before, per_atom);
+        }
         Ok((tally, newly_broken.len()))
+    }
+
+    /// The per-atom shares of [`LocalMesh::compute`], after it.
+    fn share_per_atom(&self, params: &Coupling, x: &[Vec3], f: &[Vec3], before: &[Vec3], per_atom: &mut PerAtom) {
+        for (j, &p) in self.atom.iter().enumerate() {
+            let Some(proj) = self.work.get(j).filter(|_| !self.broken[j]) else { continue };
+            let p = p as usize;
+            let corners = self.map.triangles()[proj.triangle as usize].map(|k| k as usize);
+            let weights = params.reaction.weights(&proj.closest.weights);
+            let (energy, _) = elastic::connection_force(params.kbs, &x[p], &proj.closest.point, &weights);
+            let reaction_point: Vec3 = corners.iter().zip(&weights).map(|(&k, &w)| x[k] * w).sum();
+            let w = outer(&(x[p] - reaction_point), &(f[p] - before[j])).map(|c| 0.25 * c);
+            for i in [p, corners[0], corners[1], corners[2]] {
+                per_atom.add_energy(i, 0.25 * energy);
+                per_atom.add_virial(i, &w);
+            }
+        }
     }
 
     /// A search that could not settle on a centre whose patch is incomplete here ran out of
@@ -430,6 +474,11 @@ fn describe(fault: &CouplingFault, connection_atom: &[u32], atom_id: impl Fn(usi
             CouplingFault::NotOnThisRank { atom, what, tag } => format!(
                 "{STYLE}: on step {step}, the {what} {tag} of cytoskeleton atom {} is not among this \
                  rank's owned or ghost bilayer atoms; {cutoff}",
+                atom_id(*atom)
+            ),
+            CouplingFault::PerAtomUndefined { atom } => format!(
+                "{STYLE}: per-atom energy or virial (compute pe/atom, stress/atom) is undefined: \
+                 cytoskeleton atom {} of a connection is also a corner of a bilayer triangle",
                 atom_id(*atom)
             ),
             CouplingFault::CentreBeyondGhosts { atom, centre } => format!(
@@ -616,10 +665,12 @@ pub unsafe extern "C" fn rbc_coupling_rebuild(site: *mut RbcCouplingSite, atoms:
 /// class sends back to the owners of ghost atoms), updates the per-atom centres and broken
 /// flags, and fills `out`. `dt` and `step` are `update->dt` and `update->ntimestep`;
 /// `thermostat` = 0 leaves out the dissipative and random forces (for minimisation).
+/// `eatom` and `vatom` (nall rows each, or null) receive the per-atom shares of
+/// [`LocalMesh::compute`], owned and ghost atoms, for the C++ class to send back like `f`.
 ///
 /// # Safety
 /// As [`rbc_coupling_rebuild`], after a successful rebuild; `f` must hold nall rows; `v` must be
-/// valid when the thermostat is on.
+/// valid when the thermostat is on; `eatom`, `vatom` null or nall rows.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn rbc_coupling_compute(
@@ -629,6 +680,8 @@ pub unsafe extern "C" fn rbc_coupling_compute(
     thermostat: i32,
     dt: f64,
     f: *mut [f64; 3],
+    eatom: *mut f64,
+    vatom: *mut [f64; 6],
     out: *mut RbcCouplingOut,
     report: *const RbcReport,
 ) -> i32 {
@@ -644,7 +697,8 @@ pub unsafe extern "C" fn rbc_coupling_compute(
     // Atom IDs are positive ints, bit for bit the u32 ids the noise is keyed on.
     let ids = slice(a.tag as *const u32, nall);
     let step = report.step.max(0) as u64;
-    match local.compute(&params.coupling(), th.as_ref(), x, v, ids, step, &mut state, vec3s_mut(f, nall)) {
+    let mut per_atom = PerAtom::new(eatom, vatom, nall);
+    match local.compute(&params.coupling(), th.as_ref(), x, v, ids, step, &mut state, vec3s_mut(f, nall), &mut per_atom) {
         Ok((tally, _)) => {
             *out = RbcCouplingOut { energy: tally.energy, virial: tally.virial };
             RBC_OK
@@ -700,7 +754,7 @@ mod tests {
         let params = Coupling { kbs: 2.0, d0: 0.0, sigma_bs: None, reaction: Reaction::Exact };
         let mut f = vec![Vec3::zeros(); 7];
         let ids: Vec<u32> = (1..=7).collect();
-        let (tally, broke) = mesh.compute(&params, None, &x, &[], &ids, 0, &mut state, &mut f).unwrap();
+        let (tally, broke) = mesh.compute(&params, None, &x, &[], &ids, 0, &mut state, &mut f, &mut PerAtom::none()).unwrap();
         assert_eq!(broke, 0);
         // The face plane x + y + z = 1 is at distance (1.65 - 1)/√3 from the atom.
         let d = 0.65 / 3f64.sqrt();
@@ -731,7 +785,7 @@ mod tests {
         let params = Coupling { kbs: 2.0, d0: 0.0, sigma_bs: None, reaction: Reaction::Exact };
         let mut f = vec![Vec3::zeros(); 7];
         let ids: Vec<u32> = (1..=7).collect();
-        let fault = mesh.compute(&params, None, &x, &[], &ids, 3, &mut state, &mut f).unwrap_err();
+        let fault = mesh.compute(&params, None, &x, &[], &ids, 3, &mut state, &mut f, &mut PerAtom::none()).unwrap_err();
         assert!(matches!(fault, CouplingFault::CentreBeyondGhosts { atom: 6, .. }), "{fault:?}");
         assert!(mesh.describe(&fault, |i| i as i64 + 1, 3).contains("comm_modify cutoff"));
 

@@ -18,7 +18,7 @@
 //! owned atom (`shift`, from the C++ side): the pipette stands in the frame of unwrapped
 //! coordinates.
 
-use super::abi::{slice, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{outer, slice, vec3s, vec3s_mut, write_message, PerAtom, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::Vec3;
 use crate::kernels::pipette::{self, Contact, ContactFault, Pipette};
 use std::ffi::c_char;
@@ -70,10 +70,16 @@ pub struct RbcFixPipetteArgs {
     pub nanglelist: i32,
     /// The angle type of the bilayer triangles.
     pub angle_type: i32,
+    /// Per-atom energy (`nall`) and virial (`nall` rows of xx yy zz xy xz yz) accumulated
+    /// into, or null: each atom gets the contact energy of its own contact and the virial
+    /// `(x - mouth) ⊗ f` of each force the fix puts on it (with `newton_bond` on, ghost rows too,
+    /// for the C++ side to send to their owners).
+    pub eatom: *mut f64,
+    pub vatom: *mut [f64; 6],
 }
 
 // Mirrors the static_asserts in lammps-plugin/rbc_kernels.h.
-const _: () = assert!(std::mem::size_of::<RbcFixPipetteArgs>() == 64);
+const _: () = assert!(std::mem::size_of::<RbcFixPipetteArgs>() == 80);
 const _: () = assert!(std::mem::size_of::<PipetteCoeff>() == 88);
 
 /// What [`rbc_fix_pipette_forces`] writes, as consecutive doubles.
@@ -157,9 +163,7 @@ impl<'a> View<'a> {
 }
 
 fn add_virial(w: &mut [f64; 6], r: &Vec3, f: &Vec3) {
-    for (wv, v) in w.iter_mut().zip([r.x * f.x, r.y * f.y, r.z * f.z, r.x * f.y, r.x * f.z, r.y * f.z]) {
-        *wv += v;
-    }
+    w.iter_mut().zip(outer(r, f)).for_each(|(wv, v)| *wv += v);
 }
 
 /// This rank's part of the aspiration length: the largest axial coordinate of a vertex of its
@@ -185,6 +189,7 @@ pub unsafe fn forces(coeff: &PipetteCoeff, a: &RbcFixPipetteArgs, length: f64, a
     let (pipette, contact) = coeff.kernel().map_err(|e| format!("{STYLE}: {e}"))?;
     let view = View::new(a);
     let f = vec3s_mut(a.f, a.nall.max(0) as usize);
+    let mut per_atom = PerAtom::new(a.eatom, a.vatom, a.nall.max(0) as usize);
     let mut out = PipetteTotals::default();
     let (mut fc, mut fs) = (Vec3::zeros(), Vec3::zeros());
     let m = pipette.mouth();
@@ -207,6 +212,8 @@ pub unsafe fn forces(coeff: &PipetteCoeff, a: &RbcFixPipetteArgs, length: f64, a
             out.energy += e;
             fc += fi;
             add_virial(&mut out.virial, &(xi - m), &fi);
+            per_atom.add_energy(i, e);
+            per_atom.add_virial(i, &outer(&(xi - m), &fi));
         }
     }
     let mut non_finite = None;
@@ -222,6 +229,7 @@ pub unsafe fn forces(coeff: &PipetteCoeff, a: &RbcFixPipetteArgs, length: f64, a
                 f[i] += ft[k];
                 fs += ft[k];
                 add_virial(&mut out.virial, &(tri.x[k] - m), &ft[k]);
+                per_atom.add_virial(i, &outer(&(tri.x[k] - m), &ft[k]));
             }
         }
     })?;
@@ -336,6 +344,8 @@ mod tests {
                 anglelist: angles.as_ptr(),
                 nanglelist: angles.len() as i32,
                 angle_type: 1,
+                eatom: std::ptr::null_mut(),
+                vatom: std::ptr::null_mut(),
             };
             assert_eq!(local_length(&coeff, &args).unwrap(), length);
             let out = unsafe { forces(&coeff, &args, length, |i| i as i64, 0) }.unwrap();

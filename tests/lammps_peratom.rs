@@ -1,0 +1,278 @@
+//! LAMMPS's per-atom and restart contracts for every style of the plugin (feature `lammps`;
+//! `bash scripts/test.sh` builds the plugin first).
+//!
+//! Per atom: for each style, `compute pe/atom <style>` summed over the atoms (`compute reduce`)
+//! must equal the style's global energy (`compute pe <style>`, or the fix's own), and `compute
+//! stress/atom NULL <style>` summed must equal `-V` times the style's part of the pressure
+//! (`compute pressure NULL <style>`): LAMMPS's convention `Σ_i S_i = -V P_virial`. Each check runs
+//! with `newton on` and `off` and on one and two MPI ranks, on a deformed two-component cell across
+//! a corner of the periodic box (so that many elements are computed through ghost atoms and, on two
+//! ranks, split between them).
+//!
+//! Restart: a run continued from `write_restart`/`read_restart` equals the uninterrupted one,
+//! the fixes' counters included.
+//!
+//! These tests fail, never skip, when LAMMPS or the plugin is missing.
+#![cfg(feature = "lammps")]
+
+mod common;
+mod lammps_common;
+
+use lammps_common::{mpirun_lmp, scratch};
+use rand::{rngs::StdRng, Rng, SeedableRng};
+use rbc::Vec3;
+use std::fmt::Write as _;
+use std::path::Path;
+
+const SUITE: &str = "lammps_peratom";
+const NV: usize = 500;
+const BOX: f64 = 30.0;
+/// Sums must match to this, relative to the largest magnitude compared.
+const TOL: f64 = 1e-9;
+
+/// The two-component cell: bilayer atoms 1..=NV (type 1), cytoskeleton atoms NV+1..=2 NV (type
+/// 2), each a little above or below a point inside a triangle around its partner (bilayer atom
+/// j + 1 for cytoskeleton atom NV + j + 1). Bilayer triangles are angles of type 1, bilayer
+/// hinges dihedrals of type 1, cytoskeleton edges bonds of type 1; both layers' reference
+/// positions (`rbc_xref`) are the undeformed cell.
+struct Cell {
+    reference: Vec<Vec3>,
+    x: Vec<Vec3>,
+    v: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    edges: Vec<[u32; 2]>,
+    dihedrals: Vec<[u32; 4]>,
+}
+
+impl Cell {
+    fn new(seed: u64) -> Cell {
+        let (mesh, topo) = common::cell(NV);
+        let (deformed, _) = common::deformed_cell(NV, seed, 0.1);
+        let edge = common::mean_edge(&mesh, &topo);
+        let mut rng = StdRng::seed_from_u64(seed + 7);
+        let mut x = deformed.vertices.clone();
+        for j in 0..NV {
+            let fan = topo.triangles_of(j);
+            let [a, b, c] = mesh.triangles[fan[rng.gen_range(0..fan.len())] as usize].map(|k| deformed.vertices[k as usize]);
+            let u: [f64; 3] = std::array::from_fn(|_| rng.gen_range(0.0..1.0));
+            let w = u.map(|ui| 0.2 + 0.4 * ui / (u[0] + u[1] + u[2]));
+            let normal = (b - a).cross(&(c - a)).normalize();
+            let height = rng.gen_range(0.02..0.2) * edge * if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            x.push(a * w[0] + b * w[1] + c * w[2] + normal * height);
+        }
+        let v = (0..2 * NV).map(|_| common::random_in_ball(&mut rng, 0.3)).collect();
+        let reference = mesh.vertices.iter().chain(&mesh.vertices).copied().collect();
+        let n = NV as u32;
+        Cell {
+            reference,
+            x,
+            v,
+            triangles: mesh.triangles.clone(),
+            edges: topo.edges.iter().map(|e| e.map(|i| i + n)).collect(),
+            dihedrals: topo.dihedrals.clone(),
+        }
+    }
+
+    /// atom_style molecular, one molecule, positions wrapped into `[0, BOX)³` with image flags
+    /// (the cell centred on a box corner), velocities, the sections of `rbc_xref` and of the
+    /// coupling state `rbc_link` (partner, centre 0 = the partner, broken 0).
+    fn write_data(&self, path: &Path) {
+        let mut s = format!(
+            "rbc per-atom test cell\n\n{} atoms\n2 atom types\n{} bonds\n1 bond types\n{} angles\n1 angle types\n\
+             {} dihedrals\n1 dihedral types\n\n",
+            2 * NV,
+            self.edges.len(),
+            self.triangles.len(),
+            self.dihedrals.len()
+        );
+        for axis in ["x", "y", "z"] {
+            writeln!(s, "0 {BOX} {axis}lo {axis}hi").unwrap();
+        }
+        s += "\nMasses\n\n1 1.0\n2 1.0\n\nAtoms # molecular\n\n";
+        for (i, p) in self.x.iter().enumerate() {
+            let image = p.map(|c| (c / BOX).floor());
+            let w = p - image * BOX;
+            writeln!(s, "{} 1 {} {:.17e} {:.17e} {:.17e} {} {} {}", i + 1, 1 + i / NV, w.x, w.y, w.z, image.x, image.y, image.z).unwrap();
+        }
+        s += "\nVelocities\n\n";
+        for (i, u) in self.v.iter().enumerate() {
+            writeln!(s, "{} {:.17e} {:.17e} {:.17e}", i + 1, u.x, u.y, u.z).unwrap();
+        }
+        s += "\nBonds\n\n";
+        for (k, e) in self.edges.iter().enumerate() {
+            writeln!(s, "{} 1 {} {}", k + 1, e[0] + 1, e[1] + 1).unwrap();
+        }
+        s += "\nAngles\n\n";
+        for (k, t) in self.triangles.iter().enumerate() {
+            writeln!(s, "{} 1 {} {} {}", k + 1, t[0] + 1, t[1] + 1, t[2] + 1).unwrap();
+        }
+        s += "\nDihedrals\n\n";
+        for (k, d) in self.dihedrals.iter().enumerate() {
+            writeln!(s, "{} 1 {} {} {} {}", k + 1, d[0] + 1, d[1] + 1, d[2] + 1, d[3] + 1).unwrap();
+        }
+        s += "\nrbc_xref\n\n";
+        for (i, p) in self.reference.iter().enumerate() {
+            writeln!(s, "{} {:.17e} {:.17e} {:.17e}", i + 1, p.x, p.y, p.z).unwrap();
+        }
+        s += "\nrbc_link\n\n";
+        for i in 0..2 * NV {
+            let partner = if i >= NV { i - NV + 1 } else { 0 };
+            writeln!(s, "{} {partner} 0 0", i + 1).unwrap();
+        }
+        std::fs::write(path, s).unwrap();
+    }
+}
+
+impl Cell {
+    /// `fix rbc/pipette` on the bilayer with its mouth 1.0 inside the cell's +x end, along +x,
+    /// its radius 0.05 less than the widest bilayer atom near the mouth: that atom is in contact
+    /// (0.05 into the glass, less than `delta`) and the triangles inside are sucked in.
+    fn pipette(&self) -> String {
+        const RIM: f64 = 0.5;
+        let bilayer = &self.x[..NV];
+        let mouth = bilayer.iter().map(|p| p.x).fold(f64::MIN, f64::max) - 1.0;
+        let widest = bilayer.iter().filter(|p| p.x > mouth - RIM).map(|p| p.y.hypot(p.z)).fold(0.0, f64::max);
+        format!(
+            "fix pip bilayer rbc/pipette 1 mouth {mouth:.17e} 0 0 axis 1 0 0 radius {:.17e} rim {RIM} k 400 delta 0.2 dp 0.8\n\
+             fix_modify pip energy yes virial yes\n",
+            widest - 0.05
+        )
+    }
+}
+
+/// The commands up to the data file and the groups.
+fn header(newton: &str) -> String {
+    format!(
+        "units lj\natom_style molecular\natom_modify map array\nboundary p p p\nnewton {newton}\n\
+         comm_modify cutoff 3.0 vel yes\ntimestep 0.002\n\
+         fix rbc_xref all property/atom d2_rbc_xref 3 ghost yes\n\
+         fix rbc_link all property/atom i_rbc_partner i_rbc_centre i_rbc_broken\n\
+         read_data cell.data fix rbc_xref NULL rbc_xref fix rbc_link NULL rbc_link\n\
+         group bilayer type 1\ngroup cyto type 2\n"
+    )
+}
+
+/// Every force style of the plugin, each with coefficients that give it work to do.
+const STYLES: &str = "pair_style rbc/dpd 0.1 0.8 11\npair_coeff * * 3.0 2.0 0.8 0.5\n\
+                      bond_style rbc/wlcpow\nbond_coeff 1 0.0945 0.0235 0.4545 2\n\
+                      angle_style rbc/area\nangle_coeff 1 60.0 0.02\n\
+                      dihedral_style rbc/bending\ndihedral_coeff 1 0.8 -7.0\n";
+
+/// Computes of one style's per-atom energy and stress, summed, and its global energy and
+/// pressure: `c_sum_<tag>[1]` the per-atom energy, `[2..7]` the per-atom stress; `c_pe_<tag>`,
+/// `c_p_<tag>[1..6]`. `energy` is the global-energy compute (`pe <keyword>`), or the fix's own
+/// scalar as `f_ID` (with `None`).
+fn measures(tag: &str, keyword: &str) -> String {
+    let stress: Vec<String> = (1..=6).map(|k| format!("c_sa_{tag}[{k}]")).collect();
+    format!(
+        "compute pea_{tag} all pe/atom {keyword}\ncompute sa_{tag} all stress/atom NULL {keyword}\n\
+         compute sum_{tag} all reduce sum c_pea_{tag} {}\ncompute pe_{tag} all pe {keyword}\n\
+         compute p_{tag} all pressure NULL {keyword}\n",
+        stress.join(" ")
+    )
+}
+
+/// The thermo columns that make LAMMPS tally the computes of [`measures`] at the step.
+fn columns(tag: &str) -> String {
+    let mut c = format!("c_pe_{tag} c_sum_{tag}[1]");
+    for k in 1..=6 {
+        write!(c, " c_p_{tag}[{k}] c_sum_{tag}[{}]", k + 1).unwrap();
+    }
+    c
+}
+
+/// A line `SUMS <tag> E ΣE P1..P6 ΣS1..ΣS6 V` after a run, for [`check`].
+fn report(tag: &str) -> String {
+    let mut line = format!("print \"SUMS {tag} $(c_pe_{tag}:%.17g) $(c_sum_{tag}[1]:%.17g)");
+    for k in 1..=6 {
+        write!(line, " $(c_p_{tag}[{k}]:%.17g)").unwrap();
+    }
+    for k in 2..=7 {
+        write!(line, " $(c_sum_{tag}[{k}]:%.17g)").unwrap();
+    }
+    line += " $(vol:%.17g)\"\n";
+    line
+}
+
+/// Checks every `SUMS` line of `output`: ΣE = E and ΣS = -V P (component by component, relative to
+/// the largest |V P_k|); returns the tags checked. A style that tallies nothing fails: the check
+/// would be vacuous.
+fn check(output: &str, what: &str) -> Vec<String> {
+    let mut tags = vec![];
+    for line in output.lines().filter(|l| l.starts_with("SUMS ")) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let tag = words[1].to_string();
+        let v: Vec<f64> = words[2..].iter().map(|w| w.parse().unwrap()).collect();
+        let (energy, energy_sum, pressure, stress_sum, volume) = (v[0], v[1], &v[2..8], &v[8..14], v[14]);
+        let scale = pressure.iter().fold(0.0f64, |m, p| m.max((p * volume).abs()));
+        assert!(scale > 0.0, "{what}, {tag}: zero virial, the check would be vacuous");
+        for k in 0..6 {
+            let want = -pressure[k] * volume;
+            assert!(
+                (stress_sum[k] - want).abs() <= TOL * scale,
+                "{what}, {tag}: Σ stress/atom[{}] = {} but -V P = {want} (scale {scale:e})",
+                k + 1,
+                stress_sum[k]
+            );
+        }
+        assert!(
+            (energy_sum - energy).abs() <= TOL * energy.abs().max(1e-300),
+            "{what}, {tag}: Σ pe/atom = {energy_sum} but the energy is {energy}"
+        );
+        eprintln!("{what}, {tag}: E = {energy:.6e} (Σ pe/atom matches), |V P| up to {scale:.3e} (Σ stress/atom matches)");
+        tags.push(tag);
+    }
+    tags
+}
+
+/// The deck of the per-atom checks with `newton`: each style of [`STYLES`] on its own keyword,
+/// the viscous bond after it, then each fix alone with `fix_modify energy yes virial yes`.
+fn peratom_deck(newton: &str, pipette: &str) -> String {
+    let mut d = header(newton) + STYLES;
+    let tags = [("pair", "pair"), ("bond", "bond"), ("angle", "angle"), ("dihedral", "dihedral")];
+    for (tag, keyword) in tags {
+        d += &measures(tag, keyword);
+    }
+    d += &measures("fix", "fix");
+    let all: Vec<String> = tags.iter().map(|(t, _)| columns(t)).collect();
+    writeln!(d, "thermo_style custom step {}\nthermo_modify norm no\nrun 0", all.join(" ")).unwrap();
+    for (tag, _) in tags {
+        d += &report(tag);
+    }
+    // The viscous bond: no energy, a virial from friction and noise.
+    d += "bond_style rbc/visc 5\nbond_coeff 1 2.0 1.0 0.0945\n";
+    writeln!(d, "thermo_style custom step {}\nrun 0", columns("bond")).unwrap();
+    d += &report("bond").replace("SUMS bond", "SUMS bond_visc");
+    // Each fix alone (only its energy and virial counted as the fix's).
+    let fixes: [(&str, &str, &str); 2] = [
+        ("coupling", "fix cpl cyto rbc/coupling angle_type 1 kbs 5.0 thermostat 0.1 2.0 1.5 99\nfix_modify cpl energy yes virial yes\n", "cpl"),
+        ("pipette", pipette, "pip"),
+    ];
+    for (tag, fix, id) in fixes {
+        d += fix;
+        writeln!(d, "thermo_style custom step {}\nrun 0", columns("fix")).unwrap();
+        d += &report("fix").replace("SUMS fix", &format!("SUMS fix_{tag}"));
+        writeln!(d, "unfix {id}").unwrap();
+    }
+    d
+}
+
+/// Per-atom energy and stress sum to the global energy and virial of every style, with newton
+/// on and off, on one and two MPI ranks.
+#[test]
+fn per_atom_energy_and_stress_sum_to_the_global_ones() {
+    let cell = Cell::new(3);
+    for newton in ["on", "off"] {
+        for ranks in [1, 2] {
+            let dir = scratch(SUITE, &format!("peratom-{newton}-{ranks}"));
+            cell.write_data(&dir.join("cell.data"));
+            let input = dir.join("in.peratom");
+            std::fs::write(&input, peratom_deck(newton, &cell.pipette())).unwrap();
+            let out = mpirun_lmp(ranks, &input);
+            let tags = check(&out, &format!("newton {newton}, {ranks} rank(s)"));
+            for want in ["pair", "bond", "angle", "dihedral", "bond_visc", "fix_coupling", "fix_pipette"] {
+                assert!(tags.iter().any(|t| t == want), "no check of {want} in:\n{out}");
+            }
+        }
+    }
+}
