@@ -154,7 +154,7 @@ fn header(newton: &str) -> String {
 
 /// Every force style of the plugin, each with coefficients that give it work to do.
 const STYLES: &str = "pair_style rbc/dpd 0.1 0.8 11\npair_coeff * * 3.0 2.0 0.8 0.5\n\
-                      bond_style rbc/wlcpow\nbond_coeff 1 0.0945 0.0235 0.4545 2\n\
+                      bond_style rbc/wlcpow\nbond_coeff 1 0.0945 0.0235 0.3 2\n\
                       angle_style rbc/area\nangle_coeff 1 60.0 0.02\n\
                       dihedral_style rbc/bending\ndihedral_coeff 1 0.8 -7.0\n";
 
