@@ -276,3 +276,88 @@ fn per_atom_energy_and_stress_sum_to_the_global_ones() {
         }
     }
 }
+
+/// The lines of a `write_dump ... custom id x y z vx vy vz` file after its header, sorted by id,
+/// with `printed` counters: what two runs must share exactly.
+fn final_state(dir: &Path, output: &str, counters: &[&str]) -> (Vec<String>, Vec<f64>) {
+    let text = std::fs::read_to_string(dir.join("final.dump")).unwrap();
+    let mut rows: Vec<String> = text.lines().skip(9).map(str::to_string).collect();
+    rows.sort_by_key(|r| r.split_whitespace().next().unwrap().parse::<u64>().unwrap());
+    (rows, counters.iter().map(|c| lammps_common::printed(output, c)).collect())
+}
+
+const FINAL_DUMP: &str =
+    "write_dump all custom final.dump id x y z vx vy vz modify sort id format float %.17g\n";
+
+/// Runs `setup` + `fixes`, `run 40`, `write_restart`, `run 40` in one process, and then
+/// `read_restart` + `again` + `fixes`, `run 40` in another, on `ranks` ranks; both print
+/// `counters` (e.g. `"WALL $(f_w)"`). Returns (uninterrupted, continued) final states.
+fn restart_pair(name: &str, ranks: usize, write_data: impl Fn(&Path), setup: &str, again: &str, fixes: &str, counters: &[(&str, &str)]) -> [(Vec<String>, Vec<f64>); 2] {
+    let dir = scratch(SUITE, name);
+    write_data(&dir.join("cell.data"));
+    let prints: String = counters.iter().map(|(key, expr)| format!("print \"{key} $({expr}:%.17g)\"\n")).collect();
+    let keys: Vec<&str> = counters.iter().map(|(k, _)| *k).collect();
+    let unbroken = format!("{setup}{fixes}run 40\nwrite_restart state.40\nrun 40\n{prints}{FINAL_DUMP}");
+    std::fs::write(dir.join("in.unbroken"), unbroken).unwrap();
+    let out = mpirun_lmp(ranks, &dir.join("in.unbroken"));
+    let reference = final_state(&dir, &out, &keys);
+    let continued = format!("read_restart state.40\n{again}{fixes}run 40\n{prints}{FINAL_DUMP}");
+    std::fs::write(dir.join("in.continued"), continued).unwrap();
+    let out = mpirun_lmp(ranks, &dir.join("in.continued"));
+    [reference, final_state(&dir, &out, &keys)]
+}
+
+/// fix rbc/wall keeps its bounce count through a restart file: free fluid atoms between two
+/// walls (one moving), continued from `write_restart`, end where the uninterrupted run does, and
+/// f_ID counts on from the restart (on one and two ranks).
+#[test]
+fn wall_bounce_count_survives_a_restart() {
+    let write_data = |path: &Path| {
+        let mut rng = StdRng::seed_from_u64(17);
+        let n = 400;
+        let mut s = format!("rbc wall restart test\n\n{n} atoms\n1 atom types\n\n0 8 xlo xhi\n0 8 ylo yhi\n0 8 zlo zhi\n\nMasses\n\n1 1.0\n\nAtoms # atomic\n\n");
+        for i in 0..n {
+            let p: [f64; 3] = std::array::from_fn(|d| rng.gen_range(if d == 2 { 1.0..7.0 } else { 0.0..8.0 }));
+            writeln!(s, "{} 1 {:.17e} {:.17e} {:.17e}", i + 1, p[0], p[1], p[2]).unwrap();
+        }
+        s += "\nVelocities\n\n";
+        for i in 0..n {
+            let u = common::random_in_ball(&mut rng, 6.0);
+            writeln!(s, "{} {:.17e} {:.17e} {:.17e}", i + 1, u.x, u.y, u.z).unwrap();
+        }
+        std::fs::write(path, s).unwrap();
+    };
+    let setup = "units lj\natom_style atomic\natom_modify map array\nboundary p p f\ntimestep 0.01\nread_data cell.data\n";
+    let again = "";
+    let fixes = "fix nve all nve\nfix w all rbc/wall axis z lo 0.5 0 0 0 hi 7.5 0.7 0 0\nthermo_style custom step f_w\n";
+    for ranks in [1, 2] {
+        let [reference, continued] = restart_pair(&format!("wall-{ranks}"), ranks, write_data, setup, again, fixes, &[("WALL", "f_w")]);
+        eprintln!("wall restart, {ranks} rank(s): {} bounces uninterrupted, {} continued", reference.1[0], continued.1[0]);
+        assert!(reference.1[0] > 50.0, "only {} bounces: the test would be weak", reference.1[0]);
+        assert_eq!(continued.1, reference.1, "{ranks} rank(s): bounce count after the restart");
+        assert!(continued.0 == reference.0, "{ranks} rank(s): the continued run's atoms differ from the uninterrupted run's");
+    }
+}
+
+/// fix rbc/coupling with breaking and the thermostat, next to every other style: a run continued
+/// from `write_restart` equals the uninterrupted one bit for bit, broken connections and their
+/// count included (the state travels in `fix property/atom`), on one and two ranks.
+#[test]
+fn coupling_state_survives_a_restart() {
+    let cell = Cell::new(5);
+    let setup = header("on") + STYLES + "fix nve all nve\n";
+    let again = "comm_modify cutoff 3.0 vel yes\n\
+                 fix rbc_xref all property/atom d2_rbc_xref 3 ghost yes\n\
+                 fix rbc_link all property/atom i_rbc_partner i_rbc_centre i_rbc_broken\n\
+                 fix nve all nve\n";
+    let fixes = "fix cpl cyto rbc/coupling angle_type 1 kbs 5.0 sigma_bs 0.45 thermostat 0.1 2.0 1.5 99\n\
+                 thermo_style custom step pe f_cpl[1]\n";
+    for ranks in [1, 2] {
+        let [reference, continued] =
+            restart_pair(&format!("coupling-{ranks}"), ranks, |p| cell.write_data(p), &setup, again, fixes, &[("BROKEN", "f_cpl[1]"), ("PE", "pe")]);
+        eprintln!("coupling restart, {ranks} rank(s): {} connections broken", reference.1[0]);
+        assert!(reference.1[0] > 0.0 && reference.1[0] < NV as f64, "{} broken: the test needs some, not all", reference.1[0]);
+        assert_eq!(continued.1, reference.1, "{ranks} rank(s): broken count and pe after the restart");
+        assert!(continued.0 == reference.0, "{ranks} rank(s): the continued run's atoms differ from the uninterrupted run's");
+    }
+}
