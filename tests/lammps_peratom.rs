@@ -160,8 +160,8 @@ const STYLES: &str = "pair_style rbc/dpd 0.1 0.8 11\npair_coeff * * 3.0 2.0 0.8 
 
 /// Computes of one style's per-atom energy and stress, summed, and its global energy and
 /// pressure: `c_sum_<tag>[1]` the per-atom energy, `[2..7]` the per-atom stress; `c_pe_<tag>`,
-/// `c_p_<tag>[1..6]`. `energy` is the global-energy compute (`pe <keyword>`), or the fix's own
-/// scalar as `f_ID` (with `None`).
+/// `c_p_<tag>[1..6]` (with the keyword `fix`, the sums over the fixes whose energy and virial
+/// are on: the decks define one such fix at a time).
 fn measures(tag: &str, keyword: &str) -> String {
     let stress: Vec<String> = (1..=6).map(|k| format!("c_sa_{tag}[{k}]")).collect();
     format!(
