@@ -20,26 +20,35 @@
 //! through the wall rather than into it; that is an error (raise `k` or lower the load step),
 //! not a force that would push it out of the far side.
 //!
-//! **Suction.** The pipette holds a pressure `ΔP0` below the outside. On each bilayer triangle
-//! whose centroid lies inside (`s_c > 0`) it acts as the force `ΔP(s_c) A/3` on each vertex,
-//! with `A = (b - a) × (c - a) / 2` the outward area vector: it pulls the membrane into the
-//! pipette (and presses the aspirated tongue against the wall). The profile follows the
-//! paper: uniform `ΔP0` on the cap, falling linearly along the aspirated tube to zero at the
-//! entrance, the pressure drop of the thin fluid gap between tongue and glass. With the
-//! aspiration length `L` (the largest `s` of the bilayer) and the cap taken as the last `Rp`
-//! of it (a hemispherical cap of the tube's radius):
+//! **Suction.** The pipette holds a pressure `ΔP0` below the outside. It acts on the membrane
+//! that spans the opening, whether it is already past the mouth plane or still bulging into
+//! the rounded mouth: on each bilayer triangle whose centroid lies inside the opening's
+//! cylinder (`r_c < Rp`) and in front of no more than the mouth's rounded depth
+//! (`s_c > −rim`), as the force `ΔP(s_c) A/3` on each vertex, with `A = (b - a) × (c - a) / 2`
+//! the outward area vector: it pulls the membrane into the pipette (and presses the aspirated
+//! tongue against the wall). A membrane that seals the mouth thus feels the full suction
+//! before any of it is inside; a test on `s_c > 0` alone would leave a cap that has not yet
+//! crossed the mouth plane without load, however hard the pipette sucks. The profile follows
+//! the paper: uniform `ΔP0` on the cap, falling linearly along the aspirated tube to zero at
+//! the entrance, the pressure drop of the thin fluid gap between tongue and glass. The
+//! entrance is the front of the rounded mouth, `s = −rim`, where the load starts; with the
+//! aspiration length `L` (the largest `s` of the bilayer), the loaded length `ℓ = L + rim`,
+//! and the cap taken as the last `Rp` of it (a hemispherical cap of the tube's radius):
 //!
 //! ```text
-//! ΔP(s) = 0                          s ≤ 0
-//!       = ΔP0 · min(1, s / (L - Rp))  0 < s, L > Rp
-//!       = ΔP0                         0 < s, L ≤ Rp   (the whole aspirated part is cap)
+//! ΔP(s, r) = 0                                  r ≥ Rp or s ≤ −rim
+//!          = ΔP0 · min(1, (s + rim) / (ℓ − Rp))  otherwise, ℓ > Rp
+//!          = ΔP0                                 otherwise, ℓ ≤ Rp   (the whole loaded part is cap)
 //! ```
+//!
+//! Measuring the profile from the same `s = −rim` where the load starts keeps it continuous in
+//! `L`: as `ℓ` grows through `Rp` every loaded point still sees `ΔP0`.
 //!
 //! This load is a prescribed force, **not the gradient of an energy**: it depends on `L`, a
 //! maximum over the vertices, and on which triangles have their centroid inside. It reports
 //! no energy; a minimiser must stop on forces only (the engine's FIRE with `etol = 0`, LAMMPS
 //! `min_style fire` with `etol = 0`). Its total along the axis is `ΔP0` times the projected
-//! area of the cap (the cylindrical part's area vectors are radial).
+//! area of the cap (the cylindrical part's area vectors are radial), at most `ΔP0 π Rp²`.
 //!
 //! Virial: both are external forces, so their virial is `Σ (x - m)_a f_b` about the mouth
 //! centre (like LAMMPS's walls, which measure positions from the wall).
@@ -110,6 +119,19 @@ impl Pipette {
     #[inline]
     pub fn axial(&self, x: &Vec3) -> f64 {
         (x - self.mouth).dot(&self.axis)
+    }
+
+    /// The axial coordinate `s_f = −(Rp + rim)` where the suction starts (see the module docs).
+    #[inline]
+    pub fn suction_front(&self) -> f64 {
+        -(self.radius + self.rim)
+    }
+
+    /// Radial distance `r = |(x - m) - s a|` from the axis.
+    #[inline]
+    pub fn radial(&self, x: &Vec3) -> f64 {
+        let d = x - self.mouth;
+        (d - self.axis * d.dot(&self.axis)).norm()
     }
 
     /// The axial coordinate and signed distance to the glass of `x` (`None` on the axis,
@@ -221,16 +243,18 @@ pub fn accumulate_contact(pipette: &Pipette, c: &Contact, vertices: &[u32], x: &
     Ok(tally)
 }
 
-/// The suction pressure difference `ΔP(s)` at axial position `s` for aspiration length `L`
-/// (see the module docs).
+/// The suction pressure difference `ΔP(s, r)` at axial position `s` and radial distance `r`
+/// for aspiration length `L` (see the module docs): zero outside the opening (`r ≥ Rp`) and in
+/// front of the rounded mouth (`s ≤ −rim`).
 #[inline]
-pub fn suction_pressure(pipette: &Pipette, dp0: f64, length: f64, s: f64) -> f64 {
-    if !(s > 0.0) {
+pub fn suction_pressure(pipette: &Pipette, dp0: f64, length: f64, s: f64, r: f64) -> f64 {
+    let front = pipette.suction_front();
+    if !(r < pipette.radius && s > front) {
         return 0.0;
     }
-    let tube = length - pipette.radius;
+    let tube = length - front - pipette.radius;
     if tube > 0.0 {
-        dp0 * (s / tube).min(1.0)
+        dp0 * ((s - front) / tube).min(1.0)
     } else {
         dp0
     }
@@ -243,11 +267,11 @@ pub fn aspiration_length(pipette: &Pipette, triangles: &[[u32; 3]], x: &[Vec3]) 
 }
 
 /// The suction forces on the vertices of one outward triangle `x` for aspiration length
-/// `length` (all zero when its centroid is outside).
+/// `length` (all zero when its centroid is outside the loaded region).
 #[inline]
 pub fn suction(pipette: &Pipette, dp0: f64, length: f64, x: &[Vec3; 3]) -> [Vec3; 3] {
     let centroid = (x[0] + x[1] + x[2]) / 3.0;
-    let p = suction_pressure(pipette, dp0, length, pipette.axial(&centroid));
+    let p = suction_pressure(pipette, dp0, length, pipette.axial(&centroid), pipette.radial(&centroid));
     if p == 0.0 {
         return [Vec3::zeros(); 3];
     }

@@ -26,7 +26,7 @@ use crate::kernels::coupling::Reaction;
 use crate::model::cell::CellKind;
 use crate::model::params::Repulsion;
 use crate::model::units::{Quantity, ZERO_CELSIUS};
-use crate::scene::model::{types, MASS};
+use crate::scene::model::{types, FIRE_DT0, MASS};
 use crate::scene::{CellParams, Load, Model, Protocol};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -34,15 +34,6 @@ use thiserror::Error;
 
 /// Neighbour-list skin (LAMMPS `neighbor SKIN bin`), the engine's default.
 const SKIN: f64 = 0.3;
-/// The micropipette's glass, which the scene does not describe (yet): the mouth's rounding radius
-/// and the contact range as fractions of the inner radius, and the contact stiffness (model
-/// units; `k δ` must exceed the suction force on a vertex).
-const PIPETTE_RIM: f64 = 0.25;
-const CONTACT_RANGE: f64 = 0.1;
-const CONTACT_STIFFNESS: f64 = 5000.0;
-/// FIRE's initial timestep in quasi-static scenes (model time units); LAMMPS's FIRE grows it to
-/// ten times this.
-const MIN_DT: f64 = 1e-3;
 
 #[derive(Debug, Error)]
 pub enum DeckError {
@@ -452,15 +443,15 @@ impl<'a> Plan<'a> {
                 add("steps", *steps as f64, "steps to run".into());
             }
             Protocol::QuasiStatic { stages, minimize } => {
-                add("min_dt", MIN_DT, "initial FIRE timestep".into());
+                add("min_dt", FIRE_DT0, "initial FIRE timestep (LAMMPS's FIRE grows it to ten times this)".into());
                 add("etol", minimize.etol, "minimize: relative energy tolerance".into());
                 add("ftol", minimize.ftol, "minimize: largest force on an atom (min_modify norm max)".into());
                 add("maxiter", minimize.maxiter as f64, "minimize: iterations per stage".into());
-                if let Load::Pipette { mouth, axis, radius } = &model.load {
+                if let Load::Pipette { mouth, axis, radius, rim, contact_stiffness, contact_range } = &model.load {
                     add("Rp", *radius, format!("pipette inner radius, {}", phys(Quantity::Length, *radius, "µm", 1e6)));
-                    add("rim", PIPETTE_RIM * radius, "rounding radius of the mouth (half the glass wall); not in the scene: Rp/4".into());
-                    add("k_contact", CONTACT_STIFFNESS, "glass contact stiffness; not in the scene".into());
-                    add("delta", CONTACT_RANGE * radius, "glass contact range; not in the scene: Rp/10".into());
+                    add("rim", *rim, format!("rounding radius of the mouth (half the glass wall), {}; not in the scene", phys(Quantity::Length, *rim, "µm", 1e6)));
+                    add("k_contact", *contact_stiffness, "glass contact stiffness; not in the scene".into());
+                    add("delta", *contact_range, format!("glass contact range, {}; not in the scene", phys(Quantity::Length, *contact_range, "µm", 1e6)));
                     for (k, c) in ["x", "y", "z"].iter().enumerate() {
                         add(&format!("mouth_{c}"), mouth[k], format!("pipette mouth centre, {c}"));
                         add(&format!("axis_{c}"), axis[k], format!("pipette axis (into the pipette), {c}"));
@@ -701,7 +692,7 @@ impl<'a> Plan<'a> {
         }
         w.push_str("group           mobile subtract all held wall\n");
         if let Load::Patches { minus, plus } = &model.load {
-            writeln!(w, "# bead contact patches at the ends of the x axis ({} and {} bilayer vertices)", minus.len(), plus.len()).unwrap();
+            writeln!(w, "# the atoms the beads pull at the ends of the x axis ({} and {}; cytoskeleton partners of the contact patches on a two-component cell)", minus.len(), plus.len()).unwrap();
             writeln!(w, "group           patch_minus id{}", id_ranges(minus)).unwrap();
             writeln!(w, "group           patch_plus id{}", id_ranges(plus)).unwrap();
         }
@@ -1016,6 +1007,9 @@ impl<'a> Plan<'a> {
         }
         if !model.fixed.is_empty() {
             writeln!(w, "- {} membrane particles held fixed", model.fixed.len()).unwrap();
+        }
+        if let crate::scene::spec::Experiment::Micropipette { swelling, swelling_stages, .. } = &model.scene.experiment {
+            writeln!(w, "- the data file's cell is already swollen to V/V0 = {} ({swelling_stages} FIRE stages when the model was built; the reference positions stay biconcave), with the pipette's rounded mouth sealing on its rim", g(*swelling)).unwrap();
         }
         match &model.protocol {
             Protocol::Dynamics { dt, steps } => {

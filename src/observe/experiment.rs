@@ -41,7 +41,7 @@ struct Connections {
 
 enum Kind {
     Stretching,
-    Micropipette { mouth: Vec3, axis: Vec3, radius: f64, swelling_stages: usize },
+    Micropipette { mouth: Vec3, axis: Vec3, radius: f64 },
     Fluctuations { top: Vec<usize>, start_height: f64, heights: Vec<Vec<f64>> },
     TankTreading { rotation: RotationTracker },
     ChannelFlow { start_length: f64, connections: Option<Connections> },
@@ -69,8 +69,8 @@ impl Observer {
                 &["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations"],
                 None,
             ),
-            (Experiment::Micropipette { swelling_stages, .. }, Load::Pipette { mouth, axis, radius }) => (
-                Kind::Micropipette { mouth: *mouth, axis: axis.normalize(), radius: *radius, swelling_stages: *swelling_stages as usize },
+            (Experiment::Micropipette { .. }, Load::Pipette { mouth, axis, radius, .. }) => (
+                Kind::Micropipette { mouth: *mouth, axis: axis.normalize(), radius: *radius },
                 &["stage", "pressure_Pa", "target_volume_ratio", "aspiration_length_um", "length_over_radius", "volume_ratio", "iterations"],
                 Some(Table::new(&["stage", "pressure_Pa", "axial_position_um", "cytoskeleton_area_ratio", "bilayer_area_ratio"])),
             ),
@@ -241,9 +241,9 @@ impl Observer {
                 .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
                 .map(|(f, (a, tr))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm"))
                 .collect(),
-            Kind::Micropipette { swelling_stages, radius, .. } => {
+            Kind::Micropipette { radius, .. } => {
                 let mut lines = vec![format!("pipette radius Rp = {:.3} µm", *radius / self.per_um)];
-                for row in t.rows.iter().skip(*swelling_stages) {
+                for row in &t.rows {
                     lines.push(format!("ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3})", row[1], row[3], row[4]));
                 }
                 lines
@@ -309,15 +309,12 @@ impl Observer {
                 y_label: "diameter (µm)".into(),
                 series: vec![series("axial D_A", col("force_pN"), col("axial_diameter_um")), series("transverse D_T", col("force_pN"), col("transverse_diameter_um"))],
             },
-            Kind::Micropipette { swelling_stages, .. } => {
-                let skip = |v: Vec<f64>| v.into_iter().skip(*swelling_stages).collect::<Vec<_>>();
-                PlotData {
-                    title: format!("{name}: aspiration length against suction"),
-                    x_label: "suction pressure ΔP (Pa)".into(),
-                    y_label: "aspiration length L (µm)".into(),
-                    series: vec![series("L", skip(col("pressure_Pa")), skip(col("aspiration_length_um")))],
-                }
-            }
+            Kind::Micropipette { .. } => PlotData {
+                title: format!("{name}: aspiration length against suction"),
+                x_label: "suction pressure ΔP (Pa)".into(),
+                y_label: "aspiration length L (µm)".into(),
+                series: vec![series("L", col("pressure_Pa"), col("aspiration_length_um"))],
+            },
             Kind::Fluctuations { .. } => PlotData {
                 title: format!("{name}: top-surface height"),
                 x_label: "time (s)".into(),

@@ -10,9 +10,10 @@
 use super::spec::*;
 use super::{SceneError, SourcedScene};
 use crate::engine::fill::{fill, FluidFill};
-use crate::engine::membrane::MembraneTerms;
+use crate::engine::membrane::{MembraneForces, MembraneTerms};
+use crate::engine::minimize::{minimize, Fire, StopCriteria};
 use crate::engine::walls::{freeze_wall_layers, Channel, Wall};
-use crate::engine::{Particle, SimBox, State};
+use crate::engine::{Particle, Settings, SimBox, Simulation, State};
 use crate::kernels::dpd::{Dpd, DpdCoeffs};
 use crate::mesh::{generate, io as mesh_io, Mesh};
 use crate::model::cell::{CellKind, Membrane, Placement, ReferenceShape, Role};
@@ -99,19 +100,25 @@ impl Walls {
     }
 }
 
-/// The load of the experiment.
+/// The load of the experiment: everything both back ends need to apply it, so that they apply
+/// the same one.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Load {
     None,
-    /// Equal and opposite total forces along x on two vertex patches (membrane ids); the
+    /// Equal and opposite total forces along x on two patches, each spread evenly over its
+    /// membrane ids, which are the particles the force acts on (on a two-component cell the
+    /// cytoskeleton partners of the bead's bilayer vertices, see [`Model::build`]); the
     /// stage's load is the force on `plus` (model units), `minus` gets its negative.
     Patches { minus: Vec<u32>, plus: Vec<u32> },
-    /// A pipette along +x whose mouth is at `mouth` (model lengths); the stage's load is the
-    /// suction pressure (model units).
-    Pipette { mouth: Vec3, axis: Vector3<f64>, radius: f64 },
+    /// The micropipette of [`crate::kernels::pipette`] (model units): mouth centre, unit axis
+    /// into the pipette, inner radius Rp, the mouth's rounding radius (half the glass wall) and
+    /// the penalty contact's stiffness and range; the stage's load is the suction pressure.
+    Pipette { mouth: Vec3, axis: Vector3<f64>, radius: f64, rim: f64, contact_stiffness: f64, contact_range: f64 },
 }
 
-/// One quasi-static stage: the target volume (a multiple of V0) and the load value.
+/// One quasi-static stage: the target volume (a multiple of V0) and the load value. (The
+/// micropipette's swelling is done when the model is built, so its stages are the suction
+/// pressures at the swollen volume.)
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stage {
     pub label: String,
@@ -163,8 +170,17 @@ pub const MASS: f64 = 1.0;
 const FLUID_SHELL: f64 = 0.3;
 /// Gap between the bottom wall and the lowest vertex of a cell resting on it (µm).
 const RESTING_GAP: f64 = 0.3;
-/// Gap between the cell's rim and the pipette mouth at the start (µm).
-const PIPETTE_GAP: f64 = 0.1;
+/// FIRE's initial timestep (model time; Δt_max is ten times it), of the swelling at build and
+/// of every quasi-static stage in both back ends. The stiff local-area and volume terms
+/// (k = 5000) bound it as they bound the dynamics' Δt.
+pub const FIRE_DT0: f64 = 5e-4;
+/// The micropipette's glass, which the scene does not describe: the mouth's rounding radius
+/// (half the wall thickness) and the contact range as fractions of the inner radius Rp, and
+/// the contact stiffness (model units). `k δ` must exceed the suction force on a vertex, so
+/// that the contact holds the membrane within its range.
+const PIPETTE_RIM_PER_RADIUS: f64 = 0.25;
+const PIPETTE_CONTACT_RANGE_PER_RADIUS: f64 = 0.1;
+const PIPETTE_CONTACT_STIFFNESS: f64 = 5000.0;
 
 impl Model {
     pub fn build(sourced: &SourcedScene) -> Result<Model, SceneError> {
@@ -307,6 +323,11 @@ impl Model {
         let placement = Placement { rotation, translation: centre };
         let mut membrane = Membrane::new();
         membrane.add_cell(&shape, kind, placement).map_err(|e| invalid("cell", e.to_string()))?;
+        let dpd = pair_table(fluid, kbt).map_err(|e| invalid("fluid", e.to_string()))?;
+        if let Experiment::Micropipette { swelling, swelling_stages, .. } = &scene.experiment {
+            let spec = scene.run.minimize.expect("validated");
+            membrane.positions = swell(&membrane, &params, terms, &sim_box, &dpd, *swelling, *swelling_stages, &spec)?;
+        }
         let inside = |p: &Vec3| {
             (0..3).all(|a| p[a] > sim_box.lo()[a] && p[a] < sim_box.hi()[a])
                 && walls.map_or(true, |w| p.z > 0.0 && p.z < w.height)
@@ -320,7 +341,6 @@ impl Model {
 
         let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um);
         let (load, protocol) = load_and_protocol(scene, &membrane, kind, &units, per_um)?;
-        let dpd = pair_table(fluid, kbt).map_err(|e| invalid("fluid", e.to_string()))?;
 
         // Particles: membrane (thermal velocities in dynamic scenes), then fluid and walls.
         let masses = vec![MASS; types::COUNT as usize];
@@ -525,9 +545,18 @@ fn load_and_protocol(
     Ok(match &scene.experiment {
         Experiment::Stretching { forces, patch_diameter } => {
             let extreme = |sign: f64| (0..nv).max_by(|&a, &b| (sign * x[a].x).total_cmp(&(sign * x[b].x)).then(b.cmp(&a))).unwrap();
+            // The bead covers the bilayer vertices within its radius of the tip. On a
+            // two-component cell it pulls their cytoskeleton partners: the bilayer's edges carry
+            // no springs, so a force on bilayer vertices shears its mesh until triangles fold (at
+            // 25 pN, also with the force split between the networks), while the beads bind the
+            // cytoskeleton through transmembrane proteins.
+            let partner = match kind {
+                CellKind::TwoComponent => nv,
+                CellKind::OneComponent => 0,
+            };
             let patch = |sign: f64| -> Vec<u32> {
                 let tip = x[extreme(sign)];
-                (0..nv).filter(|&k| (x[k] - tip).norm() <= patch_diameter * per_um / 2.0).map(|k| k as u32).collect()
+                (0..nv).filter(|&k| (x[k] - tip).norm() <= patch_diameter * per_um / 2.0).map(|k| (k + partner) as u32).collect()
             };
             let stages = forces
                 .iter()
@@ -540,24 +569,93 @@ fn load_and_protocol(
                 .collect();
             (Load::Patches { minus: patch(-1.0), plus: patch(1.0) }, quasi(stages))
         }
-        Experiment::Micropipette { pipette_radius, pressures, swelling, swelling_stages } => {
-            let rim = x.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+        Experiment::Micropipette { pipette_radius, pressures, swelling, .. } => {
+            let radius = pipette_radius * per_um;
+            let (rim, contact_range) = (PIPETTE_RIM_PER_RADIUS * radius, PIPETTE_CONTACT_RANGE_PER_RADIUS * radius);
             let centre = x.iter().sum::<Vec3>() / nv as f64;
-            let mouth = Vec3::new(rim + PIPETTE_GAP * per_um, centre.y, centre.z);
-            let mut stages: Vec<Stage> = (1..=*swelling_stages)
-                .map(|k| {
-                    let ratio = 1.0 + (swelling - 1.0) * k as f64 / *swelling_stages as f64;
-                    Stage { label: format!("swelling V/V0 = {ratio:.3}"), volume_ratio: ratio, load: 0.0, load_physical: 0.0 }
+            let mouth_x = sealing_mouth(x, &centre, radius, rim, contact_range).ok_or_else(|| {
+                SceneError::Engine(format!("micropipette: no bilayer vertex lies near the glass of a pipette of radius {pipette_radius} µm on the cell's axis"))
+            })?;
+            let stages = pressures
+                .iter()
+                .map(|&p| Stage {
+                    label: format!("ΔP = {p} Pa"),
+                    volume_ratio: *swelling,
+                    load: units.to_model(Quantity::Pressure, p),
+                    load_physical: p,
                 })
                 .collect();
-            stages.extend(pressures.iter().map(|&p| Stage {
-                label: format!("ΔP = {p} Pa"),
-                volume_ratio: *swelling,
-                load: units.to_model(Quantity::Pressure, p),
-                load_physical: p,
-            }));
-            (Load::Pipette { mouth, axis: Vector3::x(), radius: pipette_radius * per_um }, quasi(stages))
+            let load = Load::Pipette {
+                mouth: Vec3::new(mouth_x, centre.y, centre.z),
+                axis: Vector3::x(),
+                radius,
+                rim,
+                contact_stiffness: PIPETTE_CONTACT_STIFFNESS,
+                contact_range,
+            };
+            (load, quasi(stages))
         }
         Experiment::Fluctuations { .. } | Experiment::TankTreading { .. } | Experiment::ChannelFlow { .. } => (Load::None, dynamics()),
     })
+}
+
+/// The hypotonic swelling of the micropipette scene (experiments.md §1: the cell is inflated
+/// from the biconcave shape, V0 raised gradually): one FIRE minimisation of the membrane alone
+/// (no fluid, no pipette) per stage, its target volume raised in equal steps to
+/// `swelling` V0, with the scene's stopping criteria. The reference geometry stays the
+/// stress-free biconcave shape; returns the swollen positions (membrane ids), both networks
+/// of a two-component cell where they settled.
+#[allow(clippy::too_many_arguments)]
+fn swell(
+    membrane: &Membrane,
+    params: &CellParams,
+    terms: MembraneTerms,
+    sim_box: &SimBox,
+    dpd: &Dpd,
+    swelling: f64,
+    stages: u32,
+    spec: &MinimizeSpec,
+) -> Result<Vec<Vec3>, SceneError> {
+    let mut x = membrane.positions.clone();
+    let fire = Fire::standard(FIRE_DT0);
+    let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations: spec.maxiter };
+    for k in 1..=stages {
+        let ratio = 1.0 + (swelling - 1.0) * k as f64 / stages as f64;
+        let mut state = State::new(vec![MASS; types::COUNT as usize]);
+        for (id, &p) in x.iter().enumerate() {
+            let kind = if membrane.role[id] == Role::Cytoskeleton { types::CYTOSKELETON } else { types::BILAYER };
+            state.push(Particle { x: p, v: Vec3::zeros(), kind, id: id as u32, molecule: 1, frozen: false });
+        }
+        let settings = Settings { dt: FIRE_DT0, threads: 1, ..Settings::default() };
+        let mut sim = Simulation::new(state, *sim_box, dpd.clone(), settings).map_err(SceneError::engine)?;
+        let mut forces = MembraneForces::new(membrane, params.two(), params.one(), terms, 0).map_err(SceneError::engine)?;
+        forces.set_volume_ratio(ratio).map_err(SceneError::engine)?;
+        sim.add_contribution(Box::new(forces)).map_err(SceneError::engine)?;
+        minimize(&mut sim, &fire, &stop, |_| {})
+            .map_err(|e| SceneError::Engine(format!("swelling to V/V0 = {ratio:.3} (stage {k} of {stages}): {e}")))?;
+        let s = sim.state();
+        for i in 0..s.len() {
+            x[s.ids[i] as usize] = s.unwrapped(sim.sim_box(), i);
+        }
+    }
+    Ok(x)
+}
+
+/// The x of the mouth of a pipette along +x on the axis through `centre` whose glass seals on
+/// the bilayer `x`: the nearest position to the cell at which no vertex is closer than the
+/// contact range `δ` to the glass, so the rounded mouth just touches the membrane without
+/// force and the cap within `r < Rp` bulges into the opening. A vertex at radial distance `r`
+/// is within `rim + δ` of the mouth's skeleton circle (radius `Rc = Rp + rim` in the mouth
+/// plane) only if `|r − Rc| < rim + δ`; it then keeps the distance `δ` from the glass while
+/// the mouth is at least `√((rim + δ)² − (r − Rc)²)` beyond it. Vertices farther from the
+/// circle pass into the opening or outside the wall and set no bound. `None` when no vertex
+/// sets one.
+fn sealing_mouth(x: &[Vec3], centre: &Vec3, radius: f64, rim: f64, range: f64) -> Option<f64> {
+    let (skeleton, reach) = (radius + rim, rim + range);
+    x.iter()
+        .filter_map(|p| {
+            let off = (p.y - centre.y).hypot(p.z - centre.z) - skeleton;
+            (off.abs() < reach).then(|| p.x + (reach * reach - off * off).sqrt())
+        })
+        .reduce(f64::max)
 }

@@ -7,18 +7,18 @@
 //!   counted, and reported, at every thermo sample);
 //! - with walls, their bounce-back ([`WallBounceBack`]; the frozen layers beyond them are
 //!   already in `model.initial`) and, for channel flow, the [`BodyForce`] on the fluid;
-//! - the loads, changed per stage: the tweezers' patch forces (on the cytoskeleton partners of
-//!   the patch vertices of a two-component cell, see [`simulation`]) and the micropipette
-//!   (contact and suction on the bilayer, with the glass of [`PIPETTE_RIM_PER_RADIUS`] and friends).
+//! - the loads, changed per stage, exactly as `model.load` states them: the tweezers' patch
+//!   forces on the patches' ids and the micropipette (contact and suction on the bilayer).
 //!
 //! Held vertices are `frozen` in `model.initial` and need nothing here.
 //!
 //! [`NativeRun::drive`] then runs the protocol: velocity Verlet for `Dynamics`, one FIRE
-//! minimisation per stage (load and target volume set first) for `QuasiStatic`, and hands
+//! minimisation per stage (load and target volume set first, FIRE starting at the model's
+//! [`FIRE_DT0`]) for `QuasiStatic`, and hands
 //! [`Snapshot`]s of the membrane (and [`Progress`]) to the caller, which computes the
 //! observables ([`crate::observe`]) and writes the files.
 
-use super::model::{types, Load, Model, Protocol, Stage};
+use super::model::{types, Load, Model, Protocol, Stage, FIRE_DT0};
 use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
@@ -28,13 +28,8 @@ use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
 use crate::kernels::pipette::{Contact, Pipette};
 use crate::kernels::Tally;
-use crate::model::cell::CellKind;
 use crate::Vec3;
 use std::sync::{Arc, Mutex};
-
-/// FIRE's initial timestep for the quasi-static stages (model time; Δt_max is ten times it).
-/// The stiff local-area and volume terms (k = 5000) bound it as they bound the dynamics' Δt.
-pub const FIRE_DT0: f64 = 5e-4;
 
 /// A force term the simulation owns but the scene still reaches between stages (to change the
 /// target volume): the simulation holds the term through this, the scene keeps the `Arc`.
@@ -51,15 +46,6 @@ impl<T: Contribution> Contribution for Shared<T> {
         self.0.lock().unwrap_or_else(|e| e.into_inner()).add_forces(ctx, f)
     }
 }
-
-/// The glass of the micropipette, which the scene does not describe, as the LAMMPS deck writer
-/// sets it (src/lammps/deck.rs) so that both back ends run the same pipette: the rounded
-/// mouth's radius (half the wall thickness) and the contact range as fractions of the inner
-/// radius Rp, and the contact stiffness (model units) of its penalty contact on the bilayer
-/// ([`crate::kernels::pipette`]).
-pub const PIPETTE_RIM_PER_RADIUS: f64 = 0.25;
-pub const PIPETTE_CONTACT_RANGE_PER_RADIUS: f64 = 0.1;
-pub const PIPETTE_CONTACT_STIFFNESS: f64 = 5000.0;
 
 /// The handles through which the stages set the load.
 enum LoadHandles {
@@ -166,26 +152,16 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
     let load = match &model.load {
         Load::None => LoadHandles::None,
         Load::Patches { minus, plus } => {
-            // On a two-component cell the beads pull the cytoskeleton partners of the patch's
-            // bilayer vertices: the bilayer's edges carry no springs, so a force on bilayer
-            // vertices shears its mesh until triangles fold (at 25 pN, also with the force split
-            // between the networks), while the beads bind the cytoskeleton through
-            // transmembrane proteins.
-            let partner = match model.kind {
-                CellKind::TwoComponent => model.shape.nv() as u32,
-                CellKind::OneComponent => 0,
-            };
-            let patch = |vertices: &[u32]| PatchLoad::new(Vec3::zeros(), vertices.iter().map(|&v| v + partner).collect(), 0).map_err(engine);
+            let patch = |ids: &[u32]| PatchLoad::new(Vec3::zeros(), ids.to_vec(), 0).map_err(engine);
             let (minus, plus) = (patch(minus)?, patch(plus)?);
             let handles = LoadHandles::Patches { minus: minus.handle(), plus: plus.handle() };
             sim.add_contribution(Box::new(minus)).map_err(engine)?;
             sim.add_contribution(Box::new(plus)).map_err(engine)?;
             handles
         }
-        Load::Pipette { mouth, axis, radius } => {
-            let pipette = Pipette::new(*mouth, *axis, *radius, PIPETTE_RIM_PER_RADIUS * radius).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
-            let contact = Contact::new(PIPETTE_CONTACT_STIFFNESS, PIPETTE_CONTACT_RANGE_PER_RADIUS * radius, &pipette)
-                .map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+        Load::Pipette { mouth, axis, radius, rim, contact_stiffness, contact_range } => {
+            let pipette = Pipette::new(*mouth, *axis, *radius, *rim).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
+            let contact = Contact::new(*contact_stiffness, *contact_range, &pipette).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
             let term = PipetteLoad::for_membrane(&model.membrane, 0, pipette, contact, 0.0).map_err(engine)?;
             let handle = term.handle();
             sim.add_contribution(Box::new(term)).map_err(engine)?;
