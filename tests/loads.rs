@@ -112,7 +112,7 @@ fn a_vertex_through_the_glass_is_an_error() {
     assert!(Contact::new(K, RP, &p).is_err() && Contact::new(-1.0, DELTA, &p).is_err());
 }
 
-/// An open tongue along the pipette axis: a tube of radius `RP` from s = -1 (outside) to
+/// An open tongue along the pipette axis: a tube of radius `RP` from s = -2 (outside) to
 /// `L - RP` (rings at multiples of `h`, s = 0 among them), closed by a hemispherical cap of
 /// radius `RP` to the pole at s = L; `n` vertices per ring, outward triangles.
 fn tongue(p: &Pipette, n: usize, length: f64, h: f64) -> (Vec<Vec3>, Vec<[u32; 3]>, usize) {
@@ -126,7 +126,7 @@ fn tongue(p: &Pipette, n: usize, length: f64, h: f64) -> (Vec<Vec3>, Vec<[u32; 3
     let bands = ((length - RP) / h).round() as usize;
     assert!(((length - RP) - bands as f64 * h).abs() < 1e-12, "L - Rp must be a whole number of bands");
     let mut x: Vec<Vec3> = Vec::new();
-    let below = (1.0 / h).round() as i64;
+    let below = (2.0 / h).round() as i64;
     let mut rings = 0;
     for k in -below..=bands as i64 {
         x.extend(ring(k as f64 * h, RP));
@@ -157,12 +157,16 @@ fn tongue(p: &Pipette, n: usize, length: f64, h: f64) -> (Vec<Vec3>, Vec<[u32; 3
 
 /// On the tongue, the suction's axial total is ΔP0 times the area of the cap's base polygon
 /// (the tube's area vectors are radial), its radial total vanishes, and the tube carries the
-/// linear profile: Σ |f| over the tube triangles = ΔP0 · perimeter · (L - Rp)/2, exactly, since
-/// the centroids of each band's two triangle halves average to its mid-height.
+/// linear profile from the suction front s_f = −(Rp + rim) (a ring of the tube, which starts
+/// in front of it): Σ |f| over the tube triangles = ΔP0 · perimeter · (L − s_f − Rp)/2,
+/// exactly, since the centroids of each band's two triangle halves average to its mid-height
+/// and the bands in front of s_f feel nothing.
 #[test]
 fn suction_totals_on_a_tongue_are_analytic() {
     let p = Pipette::new(Vec3::new(0.5, -0.3, 0.2), Vec3::new(1.0, 1.0, 0.5), RP, RIM).unwrap();
-    let (n, length, h, dp0) = (24, RP + 2.5, 0.25, 0.7);
+    let (n, length, h, dp0) = (24, RP + 2.5, 0.1, 0.7);
+    let front = -(RP + RIM);
+    assert!(((front / h).round() * h - front).abs() < 1e-12, "the front must be a ring");
     let (x, tri, tube_rings) = tongue(&p, n, length, h);
     let outward: f64 = tri.iter().map(|t| {
         let c = (x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0;
@@ -190,42 +194,60 @@ fn suction_totals_on_a_tongue_are_analytic() {
         pressed += ft.iter().map(|v| v.norm()).sum::<f64>();
     }
     let perimeter = 2.0 * n as f64 * RP * (PI / n as f64).sin();
-    let want = dp0 * perimeter * (length - RP) / 2.0;
-    assert!((pressed - want).abs() <= 1e-12 * want, "tube load {pressed} vs ΔP0 · perimeter · (L - Rp)/2 = {want}");
+    let want = dp0 * perimeter * (length - front - RP) / 2.0;
+    assert!((pressed - want).abs() <= 1e-12 * want, "tube load {pressed} vs ΔP0 · perimeter · (L − s_f − Rp)/2 = {want}");
 }
 
-/// A short cap (L ≤ Rp): uniform ΔP0 on the triangles with centroids inside; on an unstructured
-/// sphere cut by the mouth plane the total is ΔP0 times the vector area of the boundary loop
-/// of those triangles, ½ Σ x_i × x_j over their unpaired edges, and near π ρ² for the cut circle.
+/// A cap that has not reached the mouth plane (L < 0, so ℓ = L + Rp + rim ≤ Rp): uniform ΔP0
+/// on the triangles whose centroids are inside the opening's cylinder (r < Rp) and behind the
+/// suction front; on an unstructured sphere of radius 3 facing the mouth the total is ΔP0
+/// times the vector area of the boundary loop of those triangles, ½ Σ x_i × x_j over their
+/// unpaired edges, and near π Rp² (the sphere crosses the cylinder r = Rp at s ≈ −0.85, well
+/// behind the front at −1.7, so the loaded part is the whole cap over the opening).
 #[test]
-fn a_short_cap_feels_the_uniform_pressure() {
-    let p = Pipette::new(Vec3::new(0.0, 0.0, 2.3), Vec3::z(), RP, RIM).unwrap();
+fn a_cap_facing_the_mouth_feels_the_uniform_pressure() {
+    let p = Pipette::new(Vec3::new(0.0, 0.0, 3.6), Vec3::z(), RP, RIM).unwrap();
     let sphere = rbc::mesh::generate::sphere(2000, 3.0).unwrap();
     let (x, tri) = (sphere.vertices, sphere.triangles);
     let length = pipette::aspiration_length(&p, &tri, &x);
-    assert!((length - 0.7).abs() < 1e-2 && length <= RP);
+    assert!((length + 0.6).abs() < 1e-2 && length + RP + RIM <= RP);
     let dp0 = 2.0;
     let mut f = vec![Vec3::zeros(); x.len()];
     pipette::accumulate_suction(&p, dp0, length, &tri, &x, &mut f).unwrap();
     let total: Vec3 = f.iter().sum();
 
-    let inside: Vec<&[u32; 3]> = tri.iter().filter(|t| p.axial(&((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0)) > 0.0).collect();
+    let loaded = |c: &Vec3| {
+        let d = c - p.mouth();
+        d.xy().norm() < RP && d.z > -(RP + RIM)
+    };
+    let inside: Vec<&[u32; 3]> = tri.iter().filter(|t| loaded(&((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0))).collect();
     let edges: std::collections::HashSet<(u32, u32)> = inside.iter().flat_map(|t| (0..3).map(|k| (t[k], t[(k + 1) % 3]))).collect();
     let loop_area: Vec3 = edges.iter().filter(|(i, j)| !edges.contains(&(*j, *i))).map(|&(i, j)| x[i as usize].cross(&x[j as usize]) * 0.5).sum();
     assert!((total - loop_area * dp0).norm() <= 1e-12 * total.norm(), "{total} vs ΔP0 × boundary vector area {}", loop_area * dp0);
-    let circle = PI * (9.0 - 2.3f64 * 2.3);
-    assert!(total.z > 0.0 && (total.z / (dp0 * circle) - 1.0).abs() < 0.05, "{} vs ΔP0 π ρ² = {}", total.z, dp0 * circle);
+    let circle = PI * RP * RP;
+    assert!(total.z > 0.0 && (total.z / (dp0 * circle) - 1.0).abs() < 0.05, "{} vs ΔP0 π Rp² = {}", total.z, dp0 * circle);
 }
 
 #[test]
 fn suction_profile_is_the_papers() {
     let p = Pipette::new(Vec3::zeros(), Vec3::x(), RP, RIM).unwrap();
-    let (dp0, length) = (3.0, RP + 2.0);
-    assert_eq!(pipette::suction_pressure(&p, dp0, length, -0.1), 0.0);
-    assert!((pipette::suction_pressure(&p, dp0, length, 0.5) - dp0 * 0.25).abs() < 1e-15);
-    assert_eq!(pipette::suction_pressure(&p, dp0, length, 2.0), dp0);
-    assert_eq!(pipette::suction_pressure(&p, dp0, length, length), dp0);
-    assert_eq!(pipette::suction_pressure(&p, dp0, 0.5 * RP, 0.1), dp0, "a short tongue is all cap");
+    let front = -(RP + RIM);
+    assert_eq!(p.suction_front(), front);
+    // L = 2: loaded length ℓ = L − s_f = 3.7, linear over ℓ − Rp = 2.5 from the front.
+    let (dp0, length, r) = (3.0, 2.0, 0.5);
+    let at = |s: f64, r: f64| pipette::suction_pressure(&p, dp0, length, s, r);
+    assert_eq!(at(front - 0.1, r), 0.0, "in front of the front");
+    assert!((at(0.0, r) - dp0 * 1.7 / 2.5).abs() < 1e-15, "at the mouth plane: ΔP0 (Rp + rim)/(L + rim)");
+    assert!((at(-1.2, r) - dp0 * 0.5 / 2.5).abs() < 1e-15);
+    assert_eq!(at(length - RP, r), dp0, "the cap");
+    assert_eq!(at(length, r), dp0);
+    assert_eq!(at(0.5, RP), 0.0, "outside the opening's cylinder");
+    assert_eq!(at(0.5, RP + 1.0), 0.0);
+    // A cap short of the length Rp + rim is all cap, wherever it is behind the front.
+    assert_eq!(pipette::suction_pressure(&p, dp0, -RIM - 0.1, -1.5, r), dp0, "a short cap is uniform");
+    // Continuous as ℓ passes Rp: just past it, every loaded point still sees ~ΔP0.
+    let just = pipette::suction_pressure(&p, dp0, -RIM + 1e-9, front + 0.01, r);
+    assert!((just - dp0).abs() < 1e-12, "{just}");
 }
 
 /// The patch: total F, energy -F·X̄, forces the negative gradient; the selection is the

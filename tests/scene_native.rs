@@ -167,19 +167,33 @@ fn stretching_keeps_the_reference_diameters_at_zero_force_and_lengthens_with_for
 }
 
 #[test]
-fn micropipette_swells_to_each_target_volume_and_reports_the_aspiration() {
+fn micropipette_starts_swollen_holds_the_volume_and_reports_the_aspiration() {
     let m = model(
         "micropipette",
-        &[("nv = 500", "nv = 200"), ("pressures = [0.0, 20.0, 40.0, 60.0, 80.0, 100.0]", "pressures = [0.0, 50.0]"), ("swelling_stages = 4", "swelling_stages = 2")],
+        // A coarse mesh (edge ≈ 0.8 µm) needs a wider pipette than the scene's 0.75 µm, or the
+        // tongue folds its few triangles.
+        &[
+            ("nv = 500", "nv = 200"),
+            ("pipette_radius = 0.75", "pipette_radius = 1.5"),
+            ("pressures = [0.0, 20.0, 40.0, 60.0, 80.0, 100.0]", "pressures = [0.0, 50.0]"),
+            ("swelling_stages = 4", "swelling_stages = 2"),
+        ],
     );
+    // The swelling is done at build: the start is at V/V0 = 1.2 (tests/micropipette.rs tests
+    // the aspiration itself at Nv = 500).
+    let start = m.membrane.cell_volumes(&m.membrane.positions)[0] / m.shape.volume;
+    assert!((start / 1.2 - 1.0).abs() < 0.005, "swollen start V/V0 = {start}");
     let (observer, snapshots, _) = run(&m, 4000, 1);
-    assert_finite(&m, &observer, &snapshots, 4);
+    assert_finite(&m, &observer, &snapshots, 2);
     let t = observer.table();
     let (target, reached) = (t.column("target_volume_ratio").unwrap(), t.column("volume_ratio").unwrap());
-    assert_eq!(target[..2], [1.1, 1.2]);
+    assert_eq!(target, [1.2, 1.2]);
+    // The volume term holds the target within 2 % also under the suction's pull on a coarse
+    // tongue, in 4000 iterations.
     for (a, b) in target.iter().zip(&reached) {
-        assert!((b / a - 1.0).abs() < 0.005, "target V/V0 {a}, reached {b}");
+        assert!((b / a - 1.0).abs() < 0.02, "target V/V0 {a}, reached {b}");
     }
+    assert!(t.column("length_over_radius").unwrap()[1] > 0.5, "50 Pa aspirates the cell: {:?}", t.column("length_over_radius"));
     let profiles = observer.profiles().unwrap();
     assert!(profiles.rows.len() > 4 && profiles.rows.iter().all(|r| r[..3].iter().all(|v| v.is_finite())));
     // Unloaded, the bilayer keeps its triangles' areas (local area constraint): A/A0 ≈ 1 per bin.

@@ -21,28 +21,33 @@
 //! not a force that would push it out of the far side.
 //!
 //! **Suction.** The pipette holds a pressure `ΔP0` below the outside. It acts on the membrane
-//! that spans the opening, whether it is already past the mouth plane or still bulging into
-//! the rounded mouth: on each bilayer triangle whose centroid lies inside the opening's
-//! cylinder (`r_c < Rp`) and in front of no more than the mouth's rounded depth
-//! (`s_c > −rim`), as the force `ΔP(s_c) A/3` on each vertex, with `A = (b - a) × (c - a) / 2`
-//! the outward area vector: it pulls the membrane into the pipette (and presses the aspirated
-//! tongue against the wall). A membrane that seals the mouth thus feels the full suction
-//! before any of it is inside; a test on `s_c > 0` alone would leave a cap that has not yet
-//! crossed the mouth plane without load, however hard the pipette sucks. The profile follows
-//! the paper: uniform `ΔP0` on the cap, falling linearly along the aspirated tube to zero at
-//! the entrance, the pressure drop of the thin fluid gap between tongue and glass. The
-//! entrance is the front of the rounded mouth, `s = −rim`, where the load starts; with the
-//! aspiration length `L` (the largest `s` of the bilayer), the loaded length `ℓ = L + rim`,
+//! that spans the opening, whether that is already past the mouth plane or still in front of
+//! it: on each bilayer triangle whose centroid lies inside the opening's cylinder (`r_c < Rp`)
+//! and behind the *suction front* `s_f = −(Rp + rim)` (`s_c > s_f`), as the force
+//! `ΔP(s_c) A/3` on each vertex, with `A = (b - a) × (c - a) / 2` the outward area vector: it
+//! pulls the membrane into the pipette (and presses the aspirated tongue against the wall).
+//! Why the front is there: a membrane sealing on the rounded mouth touches it at `s ≥ −rim`,
+//! and the part of it spanning the opening (`r < Rp`) lies at most the sagitta over a chord of
+//! radius `Rp` in front of the seal, which is at most `Rp` while the membrane's radius of
+//! curvature is at least `Rp` (a red cell's rim, about 1 µm, for pipettes below it). Where the
+//! seal is not yet closed all round (a cell's rim is curved unequally in its two directions),
+//! that part is still loaded; a test on `s_c > 0` alone leaves a cap that has not crossed the
+//! mouth plane without any load, however hard the pipette sucks. Anything farther in front is
+//! not in the opening (the far side of the cell, several µm away). The profile follows the
+//! paper: uniform `ΔP0` on the cap, falling linearly along the aspirated part to zero at its
+//! entrance, the pressure drop of the thin fluid gap between tongue and glass. With the
+//! aspiration length `L` (the largest `s` of the bilayer), the loaded length `ℓ = L − s_f`
 //! and the cap taken as the last `Rp` of it (a hemispherical cap of the tube's radius):
 //!
 //! ```text
-//! ΔP(s, r) = 0                                  r ≥ Rp or s ≤ −rim
-//!          = ΔP0 · min(1, (s + rim) / (ℓ − Rp))  otherwise, ℓ > Rp
+//! ΔP(s, r) = 0                                  r ≥ Rp or s ≤ s_f
+//!          = ΔP0 · min(1, (s − s_f) / (ℓ − Rp))  otherwise, ℓ > Rp
 //!          = ΔP0                                 otherwise, ℓ ≤ Rp   (the whole loaded part is cap)
 //! ```
 //!
-//! Measuring the profile from the same `s = −rim` where the load starts keeps it continuous in
-//! `L`: as `ℓ` grows through `Rp` every loaded point still sees `ΔP0`.
+//! The linear part starts where the load starts, so the profile is continuous in `L` (as `ℓ`
+//! grows through `Rp` every loaded point still sees `ΔP0`); at the mouth plane of a long
+//! tongue it is `ΔP0 (Rp + rim)/(L + rim)`.
 //!
 //! This load is a prescribed force, **not the gradient of an energy**: it depends on `L`, a
 //! maximum over the vertices, and on which triangles have their centroid inside. It reports
