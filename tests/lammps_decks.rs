@@ -121,8 +121,9 @@ fn every_shipped_deck_runs_and_starts_with_the_native_energies() {
     }
 }
 
-/// `vratio R` in the stress-free state (V = V0) gives the volume energy `kv (V0 - R V0)²/(2 R V0)`
-/// at once, and a minimisation brings V to about `R V0` (the other terms resist a little).
+/// `vratio R` in the micropipette's initial state (already swollen, V = 1.2 V0) gives the volume
+/// energy `kv (V - R V0)²/(2 R V0)` at once, and a minimisation brings V to about `R V0` (the
+/// other terms resist a little).
 #[test]
 fn fix_volume_vratio_targets_the_swollen_volume() {
     let model = Model::build(&SourcedScene::load("micropipette").unwrap()).unwrap();
@@ -142,8 +143,10 @@ fn fix_volume_vratio_targets_the_swollen_volume() {
     let kv = model.params.two().unwrap().kv;
     let swollen = &blocks[1][0];
     let target = ratio * v0;
-    let want = kv * (v0 - target).powi(2) / (2.0 * target);
-    assert!(relative(swollen["E_volume"], want) <= 1e-9, "E_volume {} vs kv (V0 - R V0)²/(2 R V0) = {want}", swollen["E_volume"]);
+    let v_start = model.membrane.cell_volumes(&model.membrane.positions)[0];
+    assert!((v_start / v0 - 1.2).abs() < 0.01, "the deck starts swollen: V/V0 = {}", v_start / v0);
+    let want = kv * (v_start - target).powi(2) / (2.0 * target);
+    assert!(relative(swollen["E_volume"], want) <= 1e-9, "E_volume {} vs kv (V - R V0)²/(2 R V0) = {want}", swollen["E_volume"]);
     assert_eq!(blocks[0][0]["V_cell"], swollen["V_cell"], "redefining the fix moves nothing");
     let relaxed = blocks[2].last().unwrap();
     let v = relaxed["V_cell"];
