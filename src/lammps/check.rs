@@ -5,6 +5,7 @@ use super::deck::{Deck, DeckOptions};
 use super::driver::Lammps;
 use crate::scene::check::{self as plan, CheckReport, TermReport, TrajectoryReport};
 use crate::scene::native::{self, Event};
+use crate::scene::model::FIRST_ID;
 use crate::scene::{Model, Protocol};
 use crate::Vec3;
 use anyhow::{anyhow, bail, Context, Result};
@@ -73,7 +74,7 @@ fn native_forces(model: &Model, stage: Option<usize>) -> Result<(Vec<Vec3>, f64)
     let s = run.sim.state();
     let mut by_id = vec![Vec3::zeros(); s.len()];
     for i in 0..s.len() {
-        by_id[s.ids[i] as usize] = s.f[i];
+        by_id[(s.ids[i] - FIRST_ID) as usize] = s.f[i];
     }
     Ok((by_id, tally.energy))
 }

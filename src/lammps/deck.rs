@@ -26,7 +26,7 @@ use crate::kernels::coupling::Reaction;
 use crate::model::cell::CellKind;
 use crate::model::params::Repulsion;
 use crate::model::units::{Quantity, ZERO_CELSIUS};
-use crate::scene::model::{types, MASS};
+use crate::scene::model::{types, FIRST_ID, MASS};
 use crate::scene::{CellParams, Load, Model, Protocol};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -516,7 +516,7 @@ impl<'a> Plan<'a> {
         for t in 0..types::COUNT {
             writeln!(s, "{} {}  # {}", t + 1, num(MASS), types::NAMES[t as usize]).unwrap();
         }
-        // Atoms in id order: the engine's ids are the LAMMPS ids minus one.
+        // Atoms in id order: the engine's ids are the LAMMPS ids.
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by_key(|&i| s0.ids[i]);
         s += "\nAtoms # molecular\n\n";
@@ -525,7 +525,7 @@ impl<'a> Plan<'a> {
             writeln!(
                 s,
                 "{} {} {} {} {} {} {} {} {}",
-                s0.ids[i] + 1,
+                s0.ids[i],
                 s0.molecules[i],
                 s0.types[i] + 1,
                 num(x.x),
@@ -540,7 +540,7 @@ impl<'a> Plan<'a> {
         s += "\nVelocities\n\n";
         for &i in &order {
             let v = s0.v[i];
-            writeln!(s, "{} {} {} {}", s0.ids[i] + 1, num(v.x), num(v.y), num(v.z)).unwrap();
+            writeln!(s, "{} {} {} {}", s0.ids[i], num(v.x), num(v.y), num(v.z)).unwrap();
         }
         if nbonds > 0 {
             s += "\nBonds\n\n";
@@ -567,15 +567,15 @@ impl<'a> Plan<'a> {
         s += "\nrbc_xref\n\n";
         let m = &model.membrane;
         for &i in &order {
-            let id = s0.ids[i] as usize;
+            let (atom, id) = (s0.ids[i], (s0.ids[i] - FIRST_ID) as usize);
             match m.particle_cell.get(id) {
                 Some(&c) => {
                     let cell = &m.cells[c as usize];
                     let vertex = (id - cell.first as usize) % cell.nv as usize;
                     let p = model.shape.mesh.vertices[vertex];
-                    writeln!(s, "{} {} {} {}", id + 1, num(p.x), num(p.y), num(p.z)).unwrap();
+                    writeln!(s, "{atom} {} {} {}", num(p.x), num(p.y), num(p.z)).unwrap();
                 }
-                None => writeln!(s, "{} 0 0 0", id + 1).unwrap(),
+                None => writeln!(s, "{atom} 0 0 0").unwrap(),
             }
         }
         if self.coupling() {
@@ -585,8 +585,8 @@ impl<'a> Plan<'a> {
                 partner[cyto as usize] = bilayer + 1;
             }
             for &i in &order {
-                let id = s0.ids[i] as usize;
-                writeln!(s, "{} {} 0 0", id + 1, partner.get(id).copied().unwrap_or(0)).unwrap();
+                let (atom, id) = (s0.ids[i], (s0.ids[i] - FIRST_ID) as usize);
+                writeln!(s, "{atom} {} 0 0", partner.get(id).copied().unwrap_or(0)).unwrap();
             }
         }
         s
@@ -876,7 +876,8 @@ impl<'a> Plan<'a> {
         w.push_str("thermo          ${thermo_every}\n");
         if let Protocol::Dynamics { .. } = model.protocol {
             writeln!(w, "dump            traj membrane custom ${{dump_every}} ${{dir}}/{}.lammpstrj id mol type x y z ix iy iz vx vy vz", model.scene.name).unwrap();
-            w.push_str("dump_modify     traj sort id\n");
+            // Full precision, so the trajectory compares with the native engine's to round-off.
+            w.push_str("dump_modify     traj sort id format float %.17g\n");
         }
         w.push('\n');
     }
@@ -903,7 +904,7 @@ impl<'a> Plan<'a> {
                     writeln!(w, "\n# stage {n} of {}: {}", stages.len(), stage.label).unwrap();
                     self.stage_load(w, n);
                     w.push_str("minimize        ${etol} ${ftol} ${maxiter} ${maxiter}\n");
-                    let append = if k == 0 { "" } else { " modify append yes" };
+                    let append = if k == 0 { " modify sort id format float %.17g" } else { " modify sort id format float %.17g append yes" };
                     writeln!(w, "write_dump      membrane custom ${{dir}}/{name}.lammpstrj id mol type x y z ix iy iz{append}").unwrap();
                 }
             }

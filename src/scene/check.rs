@@ -43,13 +43,14 @@ pub struct TermCase {
 pub fn term_cases(model: &Model) -> Vec<TermCase> {
     let t = &model.terms;
     let none = MembraneTerms { coupling_reaction: t.coupling_reaction, ..MembraneTerms::none() };
+    let mean_l0 = model.shape.edge_length.iter().sum::<f64>() / model.shape.edge_length.len() as f64;
     let membrane_only = |terms: MembraneTerms| {
         let mut m = model.clone();
         m.terms = terms;
         m.fluid = None::<Fluid>;
         m.walls = None;
         m.load = Load::None;
-        m.initial = membrane_state(&model.initial, model.nmembrane());
+        m.initial = deformed(&membrane_state(&model.initial, model.nmembrane()), &model.fixed, model.scene.seed, mean_l0);
         m
     };
     let prestressed = matches!(model.params.two().map(|p| p.cytoskeleton.repulsion), Some(Repulsion::Area { .. }));
@@ -83,11 +84,32 @@ pub fn term_cases(model: &Model) -> Vec<TermCase> {
     cases
 }
 
+/// Relative amplitude of the random deformation of the step-0 comparison, in mean edge lengths.
+pub const DEFORMATION: f64 = 0.1;
+
+/// `state` with every mobile membrane particle displaced at random by up to
+/// [`DEFORMATION`] mean edge lengths per axis (the scene's stress-free start exerts almost no
+/// force, so a comparison there would compare round-off): bilayer and cytoskeleton separate,
+/// springs stretch, triangles shear.
+fn deformed(state: &State, fixed: &[u32], seed: u32, mean_l0: f64) -> State {
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+    let mut rng = StdRng::seed_from_u64(0x5eed_0000 + seed as u64);
+    let mut out = state.clone();
+    let scale = DEFORMATION * mean_l0;
+    for i in 0..out.len() {
+        let displacement = Vec3::from_fn(|_, _| rng.gen_range(-scale..scale));
+        if !fixed.contains(&(out.ids[i] - crate::scene::model::FIRST_ID)) {
+            out.x[i] += displacement;
+        }
+    }
+    out
+}
+
 /// The membrane particles (ids below `nmembrane`) of `state`.
 fn membrane_state(state: &State, nmembrane: usize) -> State {
     let mut out = State::new(state.masses.clone());
     for i in 0..state.len() {
-        if (state.ids[i] as usize) < nmembrane {
+        if ((state.ids[i] - crate::scene::model::FIRST_ID) as usize) < nmembrane {
             out.push(crate::engine::Particle {
                 x: state.x[i],
                 v: state.v[i],

@@ -153,9 +153,14 @@ pub struct Model {
     pub fixed: Vec<u32>,
     pub load: Load,
     pub protocol: Protocol,
-    /// All particles at the start: membrane first (id = membrane id), then fluid and walls.
+    /// All particles at the start: membrane first (engine id = membrane id + [`FIRST_ID`]), then
+    /// fluid and walls.
     pub initial: State,
 }
+
+/// Engine id of membrane particle 0. Engine ids are the LAMMPS atom ids (membrane id k is atom
+/// k + 1, the fluid follows), because both back ends key the counter-based noise on them.
+pub const FIRST_ID: u32 = 1;
 
 /// Mass of every particle (model units).
 pub const MASS: f64 = 1.0;
@@ -344,7 +349,7 @@ impl Model {
             };
             let frozen = fixed.contains(&(k as u32));
             let v = if frozen { Vec3::zeros() } else { velocities[k] };
-            initial.push(Particle { x, v, kind, id: k as u32, molecule: 1, frozen });
+            initial.push(Particle { x, v, kind, id: k as u32 + FIRST_ID, molecule: 1, frozen });
         }
         if let Some(f) = fluid {
             let spec = FluidFill {
@@ -353,7 +358,7 @@ impl Model {
                 inner_type: types::INNER,
                 outer_type: types::OUTER,
                 kbt,
-                first_id: nmembrane as u32,
+                first_id: nmembrane as u32 + FIRST_ID,
                 seed: scene.seed as u64 + 1,
             };
             let particles = fill(&sim_box, &membrane, &membrane.positions, &masses, &spec).map_err(SceneError::engine)?;

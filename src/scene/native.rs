@@ -18,7 +18,7 @@
 //! [`Snapshot`]s of the membrane (and [`Progress`]) to the caller, which computes the
 //! observables ([`crate::observe`]) and writes the files.
 
-use super::model::{types, Load, Model, Protocol, Stage};
+use super::model::{types, Load, Model, Protocol, Stage, FIRST_ID};
 use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
@@ -141,14 +141,14 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
     let settings = Settings { dt, seed: model.scene.seed, threads: threads.max(1), ..Settings::default() };
     let mut sim = Simulation::new(model.initial.clone(), model.sim_box, model.dpd.clone(), settings).map_err(engine)?;
     let p = &model.params;
-    let forces = MembraneForces::new(&model.membrane, p.two(), p.one(), model.terms, 0).map_err(engine)?;
+    let forces = MembraneForces::new(&model.membrane, p.two(), p.one(), model.terms, FIRST_ID).map_err(engine)?;
     let report = forces.report();
     let membrane = Arc::new(Mutex::new(forces));
     sim.add_contribution(Box::new(Shared(Arc::clone(&membrane)))).map_err(engine)?;
     let bounce = match model.fluid {
         Some(_) => {
             let check_every = model.scene.run.thermo_every.max(1);
-            let b = MembraneBounceBack::new(&model.membrane, 0, types::INNER, types::OUTER, check_every, LeakPolicy::Count)
+            let b = MembraneBounceBack::new(&model.membrane, FIRST_ID, types::INNER, types::OUTER, check_every, LeakPolicy::Count)
                 .map_err(engine)?;
             let r = b.report();
             sim.add_boundary(Box::new(b));
@@ -175,7 +175,7 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
                 CellKind::TwoComponent => model.shape.nv() as u32,
                 CellKind::OneComponent => 0,
             };
-            let patch = |vertices: &[u32]| PatchLoad::new(Vec3::zeros(), vertices.iter().map(|&v| v + partner).collect(), 0).map_err(engine);
+            let patch = |vertices: &[u32]| PatchLoad::new(Vec3::zeros(), vertices.iter().map(|&v| v + partner).collect(), FIRST_ID).map_err(engine);
             let (minus, plus) = (patch(minus)?, patch(plus)?);
             let handles = LoadHandles::Patches { minus: minus.handle(), plus: plus.handle() };
             sim.add_contribution(Box::new(minus)).map_err(engine)?;
@@ -186,7 +186,7 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
             let pipette = Pipette::new(*mouth, *axis, *radius, PIPETTE_RIM_PER_RADIUS * radius).map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
             let contact = Contact::new(PIPETTE_CONTACT_STIFFNESS, PIPETTE_CONTACT_RANGE_PER_RADIUS * radius, &pipette)
                 .map_err(|e| SceneError::Engine(format!("pipette: {e}")))?;
-            let term = PipetteLoad::for_membrane(&model.membrane, 0, pipette, contact, 0.0).map_err(engine)?;
+            let term = PipetteLoad::for_membrane(&model.membrane, FIRST_ID, pipette, contact, 0.0).map_err(engine)?;
             let handle = term.handle();
             sim.add_contribution(Box::new(term)).map_err(engine)?;
             LoadHandles::Pipette(handle)
@@ -202,7 +202,7 @@ impl NativeRun {
         let mut x = vec![Vec3::zeros(); self.nmembrane];
         let (mut twice_ke, mut mobile) = (0.0, 0usize);
         for i in 0..s.len() {
-            let id = s.ids[i] as usize;
+            let id = (s.ids[i] - FIRST_ID) as usize;
             if id < self.nmembrane {
                 x[id] = s.unwrapped(self.sim.sim_box(), i);
                 if !s.frozen[i] {
