@@ -6,6 +6,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "group.h"
 #include "modify.h"
 #include "update.h"
 
@@ -20,14 +21,16 @@ constexpr int SHOWN_IDS = 10;    // atom IDs per rank named in a leak error
 static_assert(sizeof(tagint) == sizeof(int), "the Rust side reads atom IDs as 32-bit ints");
 }    // namespace
 
-/* fix ID group rbc/bounce angle_type N inner T outer T [check N] [leak count|error] */
+/* fix ID group rbc/bounce angle_type N inner T outer T [check N] [leak count|error]
+   [held group-ID] */
 
 FixRBCBounce::FixRBCBounce(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), angle_type(0), inner_type(0), outer_type(0), check_every(100),
-    leak_error(false), site(nullptr), stale(true), reflections_local(0), leaked(0)
+    Fix(lmp, narg, arg), angle_type(0), inner_type(0), outer_type(0), heldbit(0),
+    check_every(100), leak_error(false), site(nullptr), stale(true), reflections_local(0),
+    leaked(0)
 {
-  const std::string usage =
-      "fix ID group rbc/bounce angle_type N inner T outer T [check N] [leak count|error]";
+  const std::string usage = "fix ID group rbc/bounce angle_type N inner T outer T [check N] "
+                            "[leak count|error] [held group-ID]";
   int iarg = 3;
   while (iarg < narg) {
     const std::string key = arg[iarg];
@@ -45,6 +48,10 @@ FixRBCBounce::FixRBCBounce(LAMMPS *lmp, int narg, char **arg) :
       if (policy == "count") leak_error = false;
       else if (policy == "error") leak_error = true;
       else error->all(FLERR, "Fix rbc/bounce: leak must be count or error, not {}", policy);
+    } else if (key == "held") {
+      const int held = group->find(value);
+      if (held < 0) error->all(FLERR, "Fix rbc/bounce: held group {} does not exist", value);
+      heldbit = group->bitmask[held];
     } else {
       error->all(FLERR, "Fix rbc/bounce: unknown keyword {}; usage: {}", key, usage);
     }
@@ -132,6 +139,15 @@ void FixRBCBounce::gather_triangles()
   site = rbc_bounce_create(reinterpret_cast<const int(*)[3]>(all.data()),
                            static_cast<int>(total / 3), message, sizeof(message));
   if (!site) error->all(FLERR, message);
+  int sizes[2];
+  rbc_bounce_sizes(site, sizes);
+  reactions.assign(3 * static_cast<size_t>(sizes[0]), 0.0);
+}
+
+double FixRBCBounce::inverse_mass(int i) const
+{
+  const double m = atom->rmass ? atom->rmass[i] : atom->mass[atom->type[i]];
+  return 1.0 / m;
 }
 
 RbcBounceAtoms FixRBCBounce::atoms_view()
@@ -174,17 +190,19 @@ void FixRBCBounce::find_vertices()
   stale = false;
 }
 
-/* Every rank gets the unwrapped positions of all bilayer atoms (before or after the drift). */
+/* Every rank gets the unwrapped positions (before or after the drift) and the inverse masses (0
+   for held atoms) of all bilayer atoms. */
 
 void FixRBCBounce::share_vertices(int after, int check)
 {
   const int n = static_cast<int>(vertices.size());
   std::vector<int> tags(n);
-  std::vector<double> xu(3 * n);
+  std::vector<double> xu(4 * n);
   for (int k = 0; k < n; k++) {
     const int i = vertices[k];
     tags[k] = atom->tag[i];
-    domain->unmap(atom->x[i], atom->image[i], &xu[3 * k]);
+    domain->unmap(atom->x[i], atom->image[i], &xu[4 * k]);
+    xu[4 * k + 3] = (atom->mask[i] & heldbit) ? 0.0 : inverse_mass(i);
   }
   std::vector<int> counts(comm->nprocs), displs(comm->nprocs), counts3(comm->nprocs),
       displs3(comm->nprocs);
@@ -192,21 +210,21 @@ void FixRBCBounce::share_vertices(int after, int check)
   int total = 0;
   for (int p = 0; p < comm->nprocs; p++) {
     displs[p] = total;
-    counts3[p] = 3 * counts[p];
-    displs3[p] = 3 * total;
+    counts3[p] = 4 * counts[p];
+    displs3[p] = 4 * total;
     total += counts[p];
   }
   std::vector<int> all_tags(total);
-  std::vector<double> all_x(3 * total);
+  std::vector<double> all_x(4 * total);
   MPI_Allgatherv(tags.data(), n, MPI_INT, all_tags.data(), counts.data(), displs.data(), MPI_INT,
                  world);
-  MPI_Allgatherv(xu.data(), 3 * n, MPI_DOUBLE, all_x.data(), counts3.data(), displs3.data(),
+  MPI_Allgatherv(xu.data(), 4 * n, MPI_DOUBLE, all_x.data(), counts3.data(), displs3.data(),
                  MPI_DOUBLE, world);
   char message[MESSAGE_CAPACITY];
   const RbcReport rep{atom->tag, atom->nlocal, update->ntimestep, message, sizeof(message)};
   // Every rank sees the same vertices, so all fail alike.
   if (rbc_bounce_vertices(site, after, check, all_tags.data(),
-                          reinterpret_cast<const double(*)[3]>(all_x.data()), total,
+                          reinterpret_cast<const double(*)[4]>(all_x.data()), total,
                           &rep) != RBC_OK)
     error->all(FLERR, message);
 }
@@ -232,15 +250,27 @@ void FixRBCBounce::initial_integrate(int)
   rbc_bounce_record(site, &a);
 }
 
+/* After the drift: bounce this rank's fluid atoms, sum the reactions on the bilayer vertices
+   over all ranks (the one collective of the reaction) and apply them to the owned vertices. */
+
 void FixRBCBounce::post_integrate()
 {
   share_vertices(1, 0);
   const RbcBounceAtoms a = atoms_view();
   char message[MESSAGE_CAPACITY];
   const RbcReport rep{atom->tag, atom->nlocal, update->ntimestep, message, sizeof(message)};
+  std::vector<double> inverse(atom->nlocal);
+  for (int i = 0; i < atom->nlocal; i++) inverse[i] = inverse_mass(i);
   int64_t count = 0;
-  if (rbc_bounce_apply(site, &a, update->dt, &count, &rep) != RBC_OK) error->one(FLERR, message);
+  auto rows = reinterpret_cast<double(*)[3]>(reactions.data());
+  if (rbc_bounce_apply(site, &a, inverse.data(), update->dt, rows, &count, &rep) != RBC_OK)
+    error->one(FLERR, message);
   reflections_local += count;
+  MPI_Allreduce(MPI_IN_PLACE, reactions.data(), static_cast<int>(reactions.size()), MPI_DOUBLE,
+                MPI_SUM, world);
+  if (rbc_bounce_react(site, &a, vertices.data(), static_cast<int>(vertices.size()), rows, &rep) !=
+      RBC_OK)
+    error->one(FLERR, message);
   if (check_every > 0 && update->ntimestep % check_every == 0) check_leaks();
 }
 

@@ -296,10 +296,13 @@ void rbc_bounce_sizes(const RbcBounceSite *site, int *out);
 int rbc_bounce_local_vertices(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *index,
                               const RbcReport *report);
 int rbc_bounce_vertices(RbcBounceSite *site, int after, int check, const int *tags,
-                        const double (*x)[3], int n, const RbcReport *report);
+                        const double (*rows)[4], int n, const RbcReport *report);
 void rbc_bounce_record(RbcBounceSite *site, const RbcBounceAtoms *atoms);
-int rbc_bounce_apply(RbcBounceSite *site, const RbcBounceAtoms *atoms, double dt,
-                     int64_t *reflections, const RbcReport *report);
+int rbc_bounce_apply(RbcBounceSite *site, const RbcBounceAtoms *atoms, const double *inverse_mass,
+                     double dt, double (*reactions)[3], int64_t *reflections,
+                     const RbcReport *report);
+int rbc_bounce_react(const RbcBounceSite *site, const RbcBounceAtoms *atoms, const int *index,
+                     int n, const double (*reactions)[3], const RbcReport *report);
 int rbc_bounce_leaks(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *ids, int capacity,
                      int64_t *count, const RbcReport *report);
 }

@@ -235,8 +235,10 @@ fn a_particle_aimed_at_a_moving_triangle_is_reflected() {
     let sim_box = SimBox::cube(10.0).unwrap();
     let mut state = State::new(vec![1.0, 1.0, 1.0]);
     let centre = Vec3::repeat(5.0);
+    // Frozen (held) vertices take no reaction, so the bounce is the plain v' = 2u − v
+    // (tests/bounce_momentum.rs has free ones); the test moves them itself.
     for (k, &x) in m.positions.iter().enumerate() {
-        state.push(Particle { x, v: up, kind: 0, id: k as u32, molecule: 1, frozen: false });
+        state.push(Particle { x, v: up, kind: 0, id: k as u32, molecule: 1, frozen: true });
     }
     // An outer particle just above the top of the sphere, falling in.
     let top = m.positions.iter().copied().fold(centre, |a, b| if b.z > a.z { b } else { a });

@@ -3,11 +3,21 @@
 //! Over a drift each fluid particle moves on a segment and each membrane triangle's vertices
 //! move linearly from their old to their new positions; a particle whose segment crosses a
 //! moving triangle is bounced back off the earliest triangle it hits, with its velocity relative
-//! to the triangle reversed. The rule and the crossing test are [`crate::kernels::bounce`]'s;
-//! here the candidates come from a grid of the triangles' swept bounding boxes
-//! ([`SweptSurface`]), and [`bounce_particles`] is the loop that `fix rbc/bounce` runs too
-//! ([`crate::lammps::fix_bounce`]). The membrane gets no reaction (as in the usual DPD
-//! bounce-back), so the fluid–membrane momentum exchange is carried by the DPD pair forces.
+//! to the triangle reversed, and the triangle's corners take the reaction (the rule, its
+//! conservation properties and the crossing test are [`crate::kernels::bounce`]'s). Here the
+//! candidates come from a grid of the triangles' swept bounding boxes ([`SweptSurface`]), and
+//! [`bounce_particles`] is the loop that `fix rbc/bounce` runs too ([`crate::lammps::fix_bounce`]).
+//!
+//! Reactions are velocity changes of the membrane vertices in the same post-drift call,
+//! `Δv_k = −Σ w_k J / m_k` summed over the step's bounces: every bounce of a step is computed
+//! from the membrane's motion over the drift (the swept triangles), its reaction added to a
+//! per-vertex impulse, and the sum applied after all bounces. So the result does not depend on
+//! the order the particles are visited in (up to the round-off of that sum), which LAMMPS needs
+//! (ranks bounce their atoms independently, one `MPI_Allreduce` of the impulses per step), and
+//! the velocity-Verlet step stays as it is: the changed half-step velocities go into the force
+//! evaluation and the second half kick like any other. Frozen membrane particles are held:
+//! inverse mass 0, no reaction, and a particle bouncing off held vertices only gets the plain
+//! bounce-back `v' = 2u − v` (the momentum it gains is the holder's).
 //!
 //! Every `check_every` steps all fluid particles are checked with the winding number: an
 //! inner particle outside every cell, or an outer one inside a cell, is a *leak*. Leaks are
@@ -20,7 +30,7 @@ use super::state::State;
 use super::EngineError;
 use crate::geom::Vec3;
 pub use crate::kernels::bounce::crossing;
-use crate::kernels::bounce::{bounce_off_surface, Bounced};
+use crate::kernels::bounce::{bounce_off_surface, TriangleBounce};
 use crate::model::cell::Membrane;
 use std::sync::{Arc, Mutex};
 
@@ -59,6 +69,10 @@ pub struct MembraneBounceBack {
     old_x: Vec<Vec3>,
     old_membrane: Vec<Vec3>,
     new_membrane: Vec<Vec3>,
+    /// Inverse masses of the membrane particles, 0 for frozen ones.
+    membrane_inverse_masses: Vec<f64>,
+    /// Reaction impulses on the membrane particles of the current step.
+    reactions: Vec<Vec3>,
     report: Arc<Mutex<BounceReport>>,
 }
 
@@ -95,10 +109,21 @@ impl<'a> SweptSurface<'a> {
         SweptSurface { surface, old, new, grid, frame, margin }
     }
 
-    /// The bounce (kernels::bounce) of a particle now at `x` that was at `x_old` before the
-    /// drift and drifted with `v`, positions as the caller stores them (any periodic image: the
-    /// segment is moved to the surface's image and the result back).
-    pub fn bounce(&self, sim_box: &SimBox, x_old: &Vec3, x: &Vec3, v: &Vec3, dt: f64) -> Option<Bounced> {
+    /// The bounce (kernels::bounce) of a particle of inverse mass `inverse_mass` now at `x` that
+    /// was at `x_old` before the drift and drifted with `v`, positions as the caller stores them
+    /// (any periodic image: the segment is moved to the surface's image and the result back),
+    /// off the vertices of inverse masses `vertex_inverse_masses` (indexed as `old`, `new`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn bounce(
+        &self,
+        sim_box: &SimBox,
+        x_old: &Vec3,
+        x: &Vec3,
+        v: &Vec3,
+        inverse_mass: f64,
+        vertex_inverse_masses: &[f64],
+        dt: f64,
+    ) -> Option<TriangleBounce> {
         let (lo, hi, margin) = (self.frame.lo, self.frame.hi, self.margin);
         let p1 = self.frame.image_of(sim_box, x);
         let shift = p1 - x;
@@ -108,37 +133,44 @@ impl<'a> SweptSurface<'a> {
             return None;
         }
         let candidates = |visit: &mut dyn FnMut(usize)| self.grid.for_triangles(&seg_lo, &seg_hi, visit);
-        let b = bounce_off_surface(&p0, &p1, v, dt, &self.surface.triangles, self.old, self.new, candidates)?;
-        Some(Bounced { x: b.x - shift, v: b.v })
+        let mut b = bounce_off_surface(&p0, &p1, v, inverse_mass, dt, &self.surface.triangles, self.old, self.new, vertex_inverse_masses, candidates)?;
+        b.bounced.x -= shift;
+        Some(b)
     }
 }
 
-/// Bounces every particle `i < x.len()` with `fluid(i)` off every surface, surface by surface
-/// (so a particle bounced off one is tested against the next from where it was bounced to);
-/// `x_old` are the positions before the drift, `old`/`new` the surfaces' vertex positions.
-/// Returns the number of bounces. The one loop of the engine and of `fix rbc/bounce`.
+/// Bounces every particle `i < x.len()` for which `fluid_inverse_mass(i)` gives an inverse
+/// mass off every surface, surface by surface (so a particle bounced off one is tested against
+/// the next from where it was bounced to); `x_old` are the positions before the drift,
+/// `old`/`new` the surfaces' vertex positions, `vertex_inverse_masses` their inverse masses (0:
+/// held). Adds the reaction impulses `−w_k J` into `reactions` (one per vertex) without
+/// applying them, so that every bounce sees the vertices' motion over the drift. Returns the
+/// number of bounces. The one loop of the engine and of `fix rbc/bounce`.
 #[allow(clippy::too_many_arguments)]
 pub fn bounce_particles(
     surfaces: &[CellSurface],
     old: &[Vec3],
     new: &[Vec3],
+    vertex_inverse_masses: &[f64],
     sim_box: &SimBox,
     x_old: &[Vec3],
     x: &mut [Vec3],
     v: &mut [Vec3],
-    fluid: impl Fn(usize) -> bool,
+    fluid_inverse_mass: impl Fn(usize) -> Option<f64>,
     dt: f64,
+    reactions: &mut [Vec3],
 ) -> u64 {
     let mut reflections = 0;
     for s in surfaces {
         let swept = SweptSurface::new(s, old, new);
         for i in 0..x.len() {
-            if !fluid(i) {
-                continue;
-            }
-            if let Some(b) = swept.bounce(sim_box, &x_old[i], &x[i], &v[i], dt) {
-                x[i] = b.x;
-                v[i] = b.v;
+            let Some(inverse_mass) = fluid_inverse_mass(i) else { continue };
+            if let Some(b) = swept.bounce(sim_box, &x_old[i], &x[i], &v[i], inverse_mass, vertex_inverse_masses, dt) {
+                x[i] = b.bounced.x;
+                v[i] = b.bounced.v;
+                for (&k, r) in s.triangles[b.triangle].iter().zip(b.reactions()) {
+                    reactions[k as usize] += r;
+                }
                 reflections += 1;
             }
         }
@@ -187,6 +219,8 @@ impl MembraneBounceBack {
             old_x: Vec::new(),
             old_membrane: vec![Vec3::zeros(); membrane.positions.len()],
             new_membrane: vec![Vec3::zeros(); membrane.positions.len()],
+            membrane_inverse_masses: vec![0.0; membrane.positions.len()],
+            reactions: vec![Vec3::zeros(); membrane.positions.len()],
             report: Arc::new(Mutex::new(BounceReport::default())),
         })
     }
@@ -198,6 +232,14 @@ impl MembraneBounceBack {
     fn is_fluid(&self, state: &State, i: usize) -> bool {
         let t = state.types[i];
         (t == self.inner_type || t == self.outer_type) && !state.frozen[i]
+    }
+
+    fn inverse_mass(state: &State, i: usize) -> f64 {
+        if state.frozen[i] {
+            0.0
+        } else {
+            1.0 / state.masses[state.types[i] as usize]
+        }
     }
 
     fn gather_membrane(&self, state: &State, sim_box: &SimBox, out: &mut [Vec3]) -> Result<(), EngineError> {
@@ -243,18 +285,27 @@ impl Boundary for MembraneBounceBack {
         let result = self.gather_membrane(state, sim_box, &mut new);
         self.new_membrane = new;
         result?;
-        let is_fluid: Vec<bool> = (0..state.len()).map(|i| self.is_fluid(state, i)).collect();
+        for (k, &i) in self.index.iter().enumerate() {
+            self.membrane_inverse_masses[k] = Self::inverse_mass(state, i as usize);
+        }
+        let fluid: Vec<Option<f64>> = (0..state.len()).map(|i| self.is_fluid(state, i).then(|| Self::inverse_mass(state, i))).collect();
+        self.reactions.fill(Vec3::zeros());
         let reflections = bounce_particles(
             &self.surfaces,
             &self.old_membrane,
             &self.new_membrane,
+            &self.membrane_inverse_masses,
             sim_box,
             &self.old_x,
             &mut state.x,
             &mut state.v,
-            |i| is_fluid[i],
+            |i| fluid[i],
             dt,
+            &mut self.reactions,
         );
+        for ((&i, r), w) in self.index.iter().zip(&self.reactions).zip(&self.membrane_inverse_masses) {
+            state.v[i as usize] += r * *w;
+        }
         let checking = self.check_every > 0 && step % self.check_every == 0;
         let leaked = if checking { Some(self.leaks(state, sim_box)) } else { None };
         let mut report = self.report.lock().unwrap_or_else(|e| e.into_inner());

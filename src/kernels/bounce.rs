@@ -13,9 +13,17 @@
 //!   `s(1)` differ in sign the crossing time is found by bisection on the exact `s(t)` and is a
 //!   hit if `p(t*)` lies in the triangle then (a cubic with equal end signs may touch the plane
 //!   twice and leave the particle where it started, which needs no bounce). The earliest hit of
-//!   all candidate triangles wins. At the hit the velocity relative to the triangle's local
-//!   velocity `u` (barycentric mix of the corner displacements over Δt) is reversed,
-//!   `v' = 2u − v`, and the particle travels the rest of the step with `v'` from the hit point;
+//!   all candidate triangles wins. The particle (inverse mass `1/m`) and the triangle's contact
+//!   point collide: the particle gets the impulse `J`, the corners the reaction `−J` split by
+//!   the hit's barycentric weights, `Δv_k = −w_k J / m_k` (`1/m_k = 0` for a held corner), and
+//!   `J` is the one that reverses their relative velocity, `v' − u' = −(v − u)`, where `u` is
+//!   the contact point's velocity (barycentric mix of the corner displacements over Δt) and
+//!   `u' = u + Σ w_k Δv_k`:
+//!   `J = 2 μ (u − v)`, `1/μ = 1/m + Σ_k w_k² / m_k`. Linear momentum is conserved exactly,
+//!   kinetic energy too (`ΔKE = J·(v − u) + |J|²/2μ = 0`, taking the corners' velocities to be
+//!   `u`'s), and angular momentum at the instant of the hit (the impulse pair acts at one
+//!   point). Against held corners only (`1/m_k = 0`) it is the plain bounce-back `v' = 2u − v`.
+//!   The particle travels the rest of the step with `v'` from the hit point;
 //!   if that would still leave it on the far side of the triangle's new plane it is put just in
 //!   front of the triangle's new position instead.
 //! - A planar wall normal to an axis sliding with tangential velocity `U` ([`Wall`],
@@ -68,12 +76,46 @@ pub fn crossing(p0: &Vec3, p1: &Vec3, old: &[Vec3; 3], new: &[Vec3; 3]) -> Optio
     w.iter().all(|&wk| wk >= -EDGE_TOLERANCE).then_some((t, w))
 }
 
-/// The bounce of a particle that left `p0` with velocity `v` and hit the triangle moving
-/// `old → new` at time `t` (fraction of the step `dt`) at barycentric weights `w`.
-pub fn reflect_off_triangle(p0: &Vec3, v: &Vec3, t: f64, w: &[f64; 3], old: &[Vec3; 3], new: &[Vec3; 3], dt: f64) -> Bounced {
+/// A bounce off one triangle of a surface: the particle's new position and velocity, the impulse
+/// `J` it received, and which triangle took the reaction with what barycentric weights (corner
+/// `k` takes `−w_k J`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TriangleBounce {
+    pub bounced: Bounced,
+    pub impulse: Vec3,
+    pub triangle: usize,
+    pub weights: [f64; 3],
+}
+
+impl TriangleBounce {
+    /// The reaction impulse on each corner of the triangle, `−w_k J`.
+    #[inline]
+    pub fn reactions(&self) -> [Vec3; 3] {
+        self.weights.map(|w| -self.impulse * w)
+    }
+}
+
+/// The bounce of a particle of inverse mass `inverse_mass` that left `p0` with velocity `v` and
+/// hit the triangle moving `old → new` (corner inverse masses `corner_inverse_masses`, 0 for a
+/// held corner) at time `t` (fraction of the step `dt`) at barycentric weights `w` (module
+/// docs): where it ends and the impulse `J` it got.
+#[allow(clippy::too_many_arguments)]
+pub fn reflect_off_triangle(
+    p0: &Vec3,
+    v: &Vec3,
+    inverse_mass: f64,
+    t: f64,
+    w: &[f64; 3],
+    old: &[Vec3; 3],
+    new: &[Vec3; 3],
+    corner_inverse_masses: &[f64; 3],
+    dt: f64,
+) -> (Bounced, Vec3) {
     let (a, b) = (old, new);
     let u: Vec3 = (0..3).map(|k| (b[k] - a[k]) * (w[k] / dt)).sum();
-    let v_new = 2.0 * u - v;
+    let inverse_reduced_mass = inverse_mass + (0..3).map(|k| w[k] * w[k] * corner_inverse_masses[k]).sum::<f64>();
+    let impulse = (u - v) * (2.0 / inverse_reduced_mass);
+    let v_new = v + impulse * inverse_mass;
     let at = |k: usize| a[k] + (b[k] - a[k]) * t;
     let hit: Vec3 = (0..3).map(|k| at(k) * w[k]).sum();
     let mut x_new = hit + v_new * ((1.0 - t) * dt);
@@ -85,25 +127,28 @@ pub fn reflect_off_triangle(p0: &Vec3, v: &Vec3, t: f64, w: &[f64; 3], old: &[Ve
         let edge = (b[1] - b[0]).norm();
         x_new = q + n.normalize() * (side * 1e-6 * edge);
     }
-    Bounced { x: x_new, v: v_new }
+    (Bounced { x: x_new, v: v_new }, impulse)
 }
 
-/// The bounce of a particle moving `p0 → p1` with velocity `v` over a step `dt` off the
-/// earliest of the candidate triangles it crosses, if any. `triangles` index `old` and `new`
-/// (the corner positions before and after the drift); `candidates` calls its argument with
-/// every triangle that may be crossed (repeats allowed), in an order fixed by the geometry, so
-/// that ties go the same way everywhere.
+/// The bounce of a particle of inverse mass `inverse_mass` moving `p0 → p1` with velocity `v`
+/// over a step `dt` off the earliest of the candidate triangles it crosses, if any. `triangles`
+/// index `old` and `new` (the corner positions before and after the drift) and
+/// `vertex_inverse_masses` (0 for held vertices); `candidates` calls its argument with every
+/// triangle that may be crossed (repeats allowed), in an order fixed by the geometry, so that
+/// ties go the same way everywhere.
 #[allow(clippy::too_many_arguments)]
 pub fn bounce_off_surface(
     p0: &Vec3,
     p1: &Vec3,
     v: &Vec3,
+    inverse_mass: f64,
     dt: f64,
     triangles: &[[u32; 3]],
     old: &[Vec3],
     new: &[Vec3],
+    vertex_inverse_masses: &[f64],
     candidates: impl FnOnce(&mut dyn FnMut(usize)),
-) -> Option<Bounced> {
+) -> Option<TriangleBounce> {
     let corners = |t: &[u32; 3], x: &[Vec3]| t.map(|k| x[k as usize]);
     let mut first: Option<(f64, [f64; 3], usize)> = None;
     candidates(&mut |t| {
@@ -114,8 +159,12 @@ pub fn bounce_off_surface(
             }
         }
     });
-    let (tc, w, t) = first?;
-    Some(reflect_off_triangle(p0, v, tc, &w, &corners(&triangles[t], old), &corners(&triangles[t], new), dt))
+    let (tc, weights, triangle) = first?;
+    let tri = &triangles[triangle];
+    let corner_inverse_masses = tri.map(|k| vertex_inverse_masses[k as usize]);
+    let (bounced, impulse) =
+        reflect_off_triangle(p0, v, inverse_mass, tc, &weights, &corners(tri, old), &corners(tri, new), &corner_inverse_masses, dt);
+    Some(TriangleBounce { bounced, impulse, triangle, weights })
 }
 
 /// One planar wall: where it stands along the channel axis and how fast it slides (its

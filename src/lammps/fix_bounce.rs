@@ -10,6 +10,11 @@
 //! are needed and the result does not depend on the number of ranks. The positions of the
 //! fluid atoms before the drift are recorded in `initial_integrate` (the fix comes before
 //! `fix nve`), as the engine records them before its drift.
+//!
+//! The reactions of the bounces on the bilayer atoms ([`crate::kernels::bounce`]) are summed
+//! per bilayer vertex on each rank, summed over the ranks by one `MPI_Allreduce` per step, and
+//! each rank applies them to the vertices it owns, `v += R_k / m_k`; so the vertices' velocities
+//! change in `post_integrate` as the engine changes them in its `after_drift`.
 
 use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_OK};
 use crate::engine::bounce::{bounce_particles, wrong_side};
@@ -177,6 +182,8 @@ pub struct RbcBounceSite {
     new: Vec<Vec3>,
     /// Positions of the owned atoms before the drift.
     x_old: Vec<Vec3>,
+    /// Inverse masses of the vertices (0: held), as of the latest sharing of positions.
+    inverse_masses: Vec<f64>,
 }
 
 /// This rank's owned atoms, as LAMMPS holds them.
@@ -218,7 +225,7 @@ impl RbcBounceAtoms {
 #[no_mangle]
 pub unsafe extern "C" fn rbc_bounce_create(tri: *const [i32; 3], ntri: i32, message: *mut c_char, capacity: usize) -> *mut RbcBounceSite {
     match BounceMesh::new(slice(tri, ntri.max(0) as usize)) {
-        Ok(mesh) => Box::into_raw(Box::new(RbcBounceSite { mesh, old: Vec::new(), new: Vec::new(), x_old: Vec::new() })),
+        Ok(mesh) => Box::into_raw(Box::new(RbcBounceSite { mesh, old: Vec::new(), new: Vec::new(), x_old: Vec::new(), inverse_masses: Vec::new() })),
         Err(e) => {
             write_message(message, capacity, &format!("{STYLE}: {e}"));
             std::ptr::null_mut()
@@ -282,27 +289,39 @@ pub unsafe extern "C" fn rbc_bounce_local_vertices(site: *const RbcBounceSite, a
     count as i32
 }
 
-/// Sets the vertex positions before (`after` = 0) or after (`after` ≠ 0) the drift from the
-/// `n` gathered pairs of atom IDs and unwrapped positions of all ranks; before the first run
-/// (`check` ≠ 0) also checks the surfaces' orientation.
+/// Sets the vertex positions before (`after` = 0) or after (`after` ≠ 0) the drift, and the
+/// vertices' inverse masses, from the `n` gathered atom IDs and rows (unwrapped x, y, z, inverse
+/// mass with 0 for a held atom) of all ranks; before the first run (`check` ≠ 0) also checks
+/// the surfaces' orientation.
 ///
 /// # Safety
-/// `tags` and `x` hold `n` entries.
+/// `tags` and `rows` hold `n` entries.
 #[no_mangle]
 pub unsafe extern "C" fn rbc_bounce_vertices(
     site: *mut RbcBounceSite,
     after: i32,
     check: i32,
     tags: *const i32,
-    x: *const [f64; 3],
+    rows: *const [f64; 4],
     n: i32,
     report: *const RbcReport,
 ) -> i32 {
     let (site, report) = (&mut *site, &*report);
     let n = n.max(0) as usize;
+    let (tags, rows) = (slice(tags, n), slice(rows, n));
+    let x: Vec<Vec3> = rows.iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect();
     let out = if after != 0 { &mut site.new } else { &mut site.old };
-    let result = site.mesh.positions(slice(tags, n), vec3s(x, n), out);
+    let result = site.mesh.positions(tags, &x, out);
     let result = result.and_then(|()| if check != 0 { site.mesh.check_orientation(out) } else { Ok(()) });
+    if result.is_ok() {
+        // Every tag is a vertex, each once: positions() checked that.
+        site.inverse_masses.resize(site.mesh.nvertices(), 0.0);
+        for (tag, r) in tags.iter().zip(rows) {
+            if let Some(k) = site.mesh.vertex(*tag) {
+                site.inverse_masses[k as usize] = r[3];
+            }
+        }
+    }
     match result {
         Ok(()) => RBC_OK,
         Err(e) => report.fail(&format!("{STYLE}: on step {}, {e}", report.step)),
@@ -320,14 +339,25 @@ pub unsafe extern "C" fn rbc_bounce_record(site: *mut RbcBounceSite, atoms: *con
     site.x_old.extend_from_slice(vec3s(a.x, a.nlocal.max(0) as usize));
 }
 
-/// Bounces the group's owned atoms off all surfaces after the drift of `dt`, from the recorded
-/// positions and the vertex positions set before and after the drift; adds the number of
-/// bounces to `*reflections`.
+/// Bounces the group's owned atoms (inverse masses `inverse_mass`, nlocal) off all surfaces
+/// after the drift of `dt`, from the recorded positions and the vertex positions set before and
+/// after the drift; writes this rank's reaction impulses on the vertices into `reactions` (one
+/// row per vertex, in the mesh's vertex order) and adds the number of bounces to
+/// `*reflections`.
 ///
 /// # Safety
-/// `atoms` with nlocal rows, the same atoms as at [`rbc_bounce_record`].
+/// `atoms` with nlocal rows, the same atoms as at [`rbc_bounce_record`]; `inverse_mass` holds
+/// nlocal values, `reactions` as many rows as [`rbc_bounce_sizes`] gives vertices.
 #[no_mangle]
-pub unsafe extern "C" fn rbc_bounce_apply(site: *mut RbcBounceSite, atoms: *const RbcBounceAtoms, dt: f64, reflections: *mut i64, report: *const RbcReport) -> i32 {
+pub unsafe extern "C" fn rbc_bounce_apply(
+    site: *mut RbcBounceSite,
+    atoms: *const RbcBounceAtoms,
+    inverse_mass: *const f64,
+    dt: f64,
+    reactions: *mut [f64; 3],
+    reflections: *mut i64,
+    report: *const RbcReport,
+) -> i32 {
     let (site, a, report) = (&mut *site, &*atoms, &*report);
     let n = a.nlocal.max(0) as usize;
     if site.x_old.len() != n {
@@ -342,19 +372,57 @@ pub unsafe extern "C" fn rbc_bounce_apply(site: *mut RbcBounceSite, atoms: *cons
         Ok(b) => b,
         Err(e) => return report.fail(&e),
     };
-    let in_group = a.in_group();
+    if site.inverse_masses.len() != site.mesh.nvertices() {
+        return report.fail(&format!("{STYLE}: on step {}, bounce before the vertices were shared (internal error)", report.step));
+    }
+    let (in_group, inverse_mass) = (a.in_group(), slice(inverse_mass, n));
+    let reactions = vec3s_mut(reactions, site.mesh.nvertices());
+    reactions.fill(Vec3::zeros());
     let count = bounce_particles(
         &site.mesh.surfaces,
         &site.old,
         &site.new,
+        &site.inverse_masses,
         &sim_box,
         &site.x_old,
         vec3s_mut(a.x, n),
         vec3s_mut(a.v, n),
-        |i| in_group[i],
+        |i| in_group[i].then_some(inverse_mass[i]),
         dt,
+        reactions,
     );
     *reflections += count as i64;
+    RBC_OK
+}
+
+/// Applies the reaction impulses of all ranks (`reactions`, one row per vertex) to the owned
+/// vertex atoms at the local indices `index` (`n` of them): `v += R_k / m_k`, nothing for held
+/// ones.
+///
+/// # Safety
+/// `atoms` with nlocal rows; `index` holds `n` local indices of vertex atoms; `reactions` as
+/// many rows as [`rbc_bounce_sizes`] gives vertices.
+#[no_mangle]
+pub unsafe extern "C" fn rbc_bounce_react(
+    site: *const RbcBounceSite,
+    atoms: *const RbcBounceAtoms,
+    index: *const i32,
+    n: i32,
+    reactions: *const [f64; 3],
+    report: *const RbcReport,
+) -> i32 {
+    let (site, a, report) = (&*site, &*atoms, &*report);
+    let nlocal = a.nlocal.max(0) as usize;
+    let (tags, v) = (slice(a.tag, nlocal), vec3s_mut(a.v, nlocal));
+    let reactions = vec3s(reactions, site.mesh.nvertices());
+    for &i in slice(index, n.max(0) as usize) {
+        let i = i as usize;
+        let Some(k) = tags.get(i).and_then(|&tag| site.mesh.vertex(tag)) else {
+            return report.fail(&format!("{STYLE}: on step {}, local atom {i} is no bilayer vertex (internal error)", report.step));
+        };
+        let k = k as usize;
+        v[i] += reactions[k] * site.inverse_masses[k];
+    }
     RBC_OK
 }
 
