@@ -11,7 +11,6 @@
 //!   momentum conserved to round-off over 300 steps and hundreds of bounces. (With the old rule,
 //!   no reaction on the membrane, the same run's momentum drifts by O(1).)
 
-use rand::{rngs::StdRng, Rng, SeedableRng};
 use rbc::engine::bounce::{LeakPolicy, MembraneBounceBack};
 use rbc::engine::fill::{fill, CellSurface, FluidFill};
 use rbc::engine::{Boundary, Integrator, Particle, Settings, SimBox, Simulation, State};
@@ -130,7 +129,9 @@ fn a_particle_falling_onto_a_free_cell_conserves_momentum_and_energy() {
 
 /// A free Nv = 500 two-component cell drifting and swelling in ρ = 3 fluid (inner and outer),
 /// membrane mass 2, fluid masses 1 (inner) and 1.5 (outer), no forces of any kind.
-fn free_cell_in_inert_fluid(steps: u64) -> (Vec3, Vec3, f64, f64, u64, u64) {
+/// Returns the total momentum before and after, the sum of `m |v|` before (the scale of the
+/// momentum sum's round-off), the kinetic energy before and after, bounces and leaked particles.
+fn free_cell_in_inert_fluid(steps: u64) -> (Vec3, Vec3, f64, f64, f64, u64, u64) {
     let side = 12.0;
     let nv = 500;
     let shape = ReferenceShape::new(generate::biconcave(nv).unwrap()).unwrap();
@@ -141,12 +142,13 @@ fn free_cell_in_inert_fluid(steps: u64) -> (Vec3, Vec3, f64, f64, u64, u64) {
     let masses = vec![2.0, 2.0, 1.0, 1.5];
     let spec = FluidFill { density: 3.0, shell: 0.1, inner_type: 2, outer_type: 3, kbt: 1.0, first_id: 2 * nv as u32, seed: 8 };
     let fluid = fill(&sim_box, &m, &m.positions, &masses, &spec).unwrap();
-    let mut rng = StdRng::seed_from_u64(3);
     let mut state = State::new(masses);
     for (k, &x) in m.positions.iter().enumerate() {
-        // Drift, swelling and a thermal jitter of the membrane.
-        let jitter = Vec3::from_fn(|_, _| rng.gen_range(-0.3..0.3));
-        let v = Vec3::new(0.6, 0.2, 0.0) + (x - centre) * 0.1 + jitter;
+        // Drift and swelling; the reactions deform the cell, but (no forces) nothing restores
+        // it. A random jitter of the vertices on top folds the free membrane over itself within
+        // a time unit, and a particle bounced off one sheet of a fold can cross the other in the
+        // same step (a particle is bounced once per surface per step).
+        let v = Vec3::new(0.6, 0.2, 0.0) + (x - centre) * 0.1;
         state.push(Particle { x, v, kind: (k >= nv) as u32, id: k as u32, molecule: 1, frozen: false });
     }
     for p in fluid {
@@ -156,6 +158,7 @@ fn free_cell_in_inert_fluid(steps: u64) -> (Vec3, Vec3, f64, f64, u64, u64) {
     let entries: Vec<_> = (0..4).flat_map(|i| (i..4).map(move |j| (i, j, inert))).collect();
     let dpd = Dpd::new(1.0, 4, &entries).unwrap();
     let (p0, ke0) = (momentum(&state), kinetic_energy(&state));
+    let scale: f64 = (0..state.len()).map(|i| state.masses[state.types[i] as usize] * state.v[i].norm()).sum();
     let settings = Settings { dt: 0.005, seed: 1, skin: 0.3, integrator: Integrator::VelocityVerlet, threads: 1 };
     let mut sim = Simulation::new(state, sim_box, dpd, settings).unwrap();
     let bb = MembraneBounceBack::new(&m, 0, 2, 3, 50, LeakPolicy::Count).unwrap();
@@ -164,16 +167,20 @@ fn free_cell_in_inert_fluid(steps: u64) -> (Vec3, Vec3, f64, f64, u64, u64) {
     sim.run(steps, 0, |_, _| {}).unwrap();
     let r = *report.lock().unwrap();
     let s = sim.state();
-    (p0, momentum(s), ke0, kinetic_energy(s), r.reflections, r.leaked)
+    (p0, momentum(s), scale, ke0, kinetic_energy(s), r.reflections, r.leaked)
 }
 
 #[test]
 fn fluid_and_a_free_cell_without_forces_conserve_linear_momentum() {
-    let (p0, p1, ke0, ke1, reflections, leaked) = free_cell_in_inert_fluid(300);
+    let (p0, p1, scale, ke0, ke1, reflections, leaked) = free_cell_in_inert_fluid(300);
     let drift = (p1 - p0).amax();
-    eprintln!("300 steps: {reflections} bounces, momentum {p0:?} -> {p1:?} (drift {drift:e}), KE {ke0} -> {ke1}, leaked {leaked}");
+    eprintln!(
+        "300 steps: {reflections} bounces, momentum {p0:?} -> {p1:?} (drift {drift:e}, sum of m|v| {scale:.0}), \
+         KE {ke0} -> {ke1}, leaked {leaked}"
+    );
     assert!(reflections > 300, "only {reflections} bounces: the test would be weak");
-    // Each bounce exchanges |J| ~ 1; round-off is ~1e-16 of that per bounce.
-    assert!(drift < 1e-11, "total momentum drifted by {drift:e} over {reflections} bounces");
     assert!(p0.amax() > 1.0, "the cell's drift gives the system momentum {p0:?}");
+    // Round-off: each step's momentum is a sum of ~10^4 terms; the old rule (no reaction)
+    // drifts by ~10^3 here.
+    assert!(drift < 1e-13 * scale, "total momentum drifted by {drift:e} over {reflections} bounces");
 }
