@@ -8,6 +8,10 @@
 //! - fluid inside and around a 500-vertex two-component cell that moves and swells: the same
 //!   trajectory and reflection count as the engine, no leak, and on two MPI ranks (the cell
 //!   straddling the two subdomains) the one-rank reflections and positions;
+//! - the same cell free in fluid with no forces at all (every pair inert), unequal masses, so
+//!   that the bounces and their reactions on the bilayer are the only interaction: total linear
+//!   momentum conserved to round-off, engine = LAMMPS on 1 rank = LAMMPS on 2 ranks, positions
+//!   and velocities; with the bilayer held (`held`, frozen in the engine) the same again;
 //! - bad arguments and decks are refused with messages that say what is wrong.
 //!
 //! These tests fail, never skip, when LAMMPS or the plugin is missing.
@@ -44,6 +48,8 @@ struct Scene {
     hi: Vec3,
     particles: Vec<Particle>,
     ntypes: usize,
+    /// Mass of each type.
+    masses: Vec<f64>,
     /// Triangles of the data file's Angles section by atom ID, with their angle type.
     angles: Vec<(u32, [u32; 3])>,
 }
@@ -61,8 +67,8 @@ impl Scene {
             writeln!(s, "{} {} {axis}lo {axis}hi", self.lo[d], self.hi[d]).unwrap();
         }
         s += "\nMasses\n\n";
-        for t in 1..=self.ntypes {
-            writeln!(s, "{t} 1.0").unwrap();
+        for (t, m) in self.masses.iter().enumerate() {
+            writeln!(s, "{} {m:.17e}", t + 1).unwrap();
         }
         s += "\nAtoms # angle\n\n";
         for p in &self.particles {
@@ -82,7 +88,7 @@ impl Scene {
     }
 
     fn state(&self) -> State {
-        let mut s = State::new(vec![1.0; self.ntypes]);
+        let mut s = State::new(self.masses.clone());
         for p in &self.particles {
             s.push(*p);
         }
@@ -171,7 +177,7 @@ fn channel_scene() -> Scene {
             Particle { x, v, kind: frozen as u32, id: k as u32 + 1, molecule: 0, frozen }
         })
         .collect();
-    Scene { lo: Vec3::zeros(), hi: Vec3::new(CH_SIDE, CH_SIDE, CH_HEIGHT), particles, ntypes: 2, angles: Vec::new() }
+    Scene { lo: Vec3::zeros(), hi: Vec3::new(CH_SIDE, CH_SIDE, CH_HEIGHT), particles, ntypes: 2, masses: vec![1.0; 2], angles: Vec::new() }
 }
 
 fn channel_table() -> Dpd {
@@ -270,26 +276,37 @@ const SWELL: f64 = 0.1;
 /// A two-component cell (bilayer type 1, cytoskeleton type 2, atom IDs 1..=1000; bilayer
 /// triangles angle type 1, cytoskeleton triangles angle type 2) at the box centre, moving as a
 /// whole and swelling, in ρ = 3 fluid (inner type 3, outer type 4, typed by the winding
-/// number). The membrane interacts with nothing, so it moves ballistically in both codes and
-/// the fluid meets it only through the bounce-back.
+/// number). The membrane interacts with nothing but the bounce-back, whose reactions are all
+/// that changes the bilayer's motion; with nothing to restore its shape, a light bilayer in
+/// the fluid's pressure would soon fold over itself (and then leak), so it has mass 10 here and
+/// the other types 1.
 fn cell_scene() -> (Scene, Membrane) {
+    cell_scene_with([10.0, 1.0, 1.0, 1.0], false)
+}
+
+/// [`cell_scene`] with the types' masses `masses`, the bilayer frozen (at rest) if `held`.
+fn cell_scene_with(masses: [f64; 4], held: bool) -> (Scene, Membrane) {
     let shape = ReferenceShape::new(generate::biconcave(NV).unwrap()).unwrap();
     let centre = Vec3::repeat(SIDE / 2.0);
     let mut m = Membrane::new();
     m.add_cell(&shape, CellKind::TwoComponent, Placement::at(centre)).unwrap();
     let sim_box = SimBox::cube(SIDE).unwrap();
     let spec = FluidFill { density: 3.0, shell: 0.1, inner_type: 2, outer_type: 3, kbt: 1.0, first_id: 2 * NV as u32 + 1, seed: 5 };
-    let fluid = fill(&sim_box, &m, &m.positions, &[1.0; 4], &spec).unwrap();
+    let fluid = fill(&sim_box, &m, &m.positions, &masses, &spec).unwrap();
     let mut particles: Vec<Particle> = m
         .positions
         .iter()
         .enumerate()
-        .map(|(k, &x)| Particle { x, v: DRIFT + (x - centre) * SWELL, kind: (k >= NV) as u32, id: k as u32 + 1, molecule: 1, frozen: false })
+        .map(|(k, &x)| {
+            let frozen = held && k < NV;
+            let v = if frozen { Vec3::zeros() } else { DRIFT + (x - centre) * SWELL };
+            Particle { x, v, kind: (k >= NV) as u32, id: k as u32 + 1, molecule: 1, frozen }
+        })
         .collect();
     particles.extend(fluid);
     let tri = |t: &[u32; 3]| t.map(|k| k + 1);
     let angles = m.bilayer.triangles.iter().map(|t| (1, tri(t))).chain(m.cytoskeleton.triangles.iter().map(|t| (2, tri(t)))).collect();
-    (Scene { lo: Vec3::zeros(), hi: Vec3::repeat(SIDE), particles, ntypes: 4, angles }, m)
+    (Scene { lo: Vec3::zeros(), hi: Vec3::repeat(SIDE), particles, ntypes: 4, masses: masses.to_vec(), angles }, m)
 }
 
 fn cell_table() -> Dpd {
@@ -298,14 +315,26 @@ fn cell_table() -> Dpd {
 
 /// The engine's run: (final positions by id, reflections, leaked at the last check, checks).
 fn cell_engine(scene: &Scene, m: &Membrane) -> (Vec<Vec3>, u64, u64, u64) {
+    let (x, _, reflections, leaked, checks) = cell_engine_with(scene, m, cell_table(), LeakPolicy::Error);
+    (x, reflections, leaked, checks)
+}
+
+/// The engine's run with the DPD table `table`: (final positions and velocities by id,
+/// reflections, leaked at the last check, checks).
+fn cell_engine_with(scene: &Scene, m: &Membrane, table: Dpd, policy: LeakPolicy) -> (Vec<Vec3>, Vec<Vec3>, u64, u64, u64) {
     let settings = Settings { dt: DT, seed: SEED, skin: 0.3, integrator: Integrator::VelocityVerlet, threads: 1 };
-    let mut sim = Simulation::new(scene.state(), scene.sim_box([true; 3]), cell_table(), settings).unwrap();
-    let bb = MembraneBounceBack::new(m, 1, 2, 3, CHECK, LeakPolicy::Error).unwrap();
+    let mut sim = Simulation::new(scene.state(), scene.sim_box([true; 3]), table, settings).unwrap();
+    let bb = MembraneBounceBack::new(m, 1, 2, 3, CHECK, policy).unwrap();
     let report = bb.report();
     sim.add_boundary(Box::new(bb));
     sim.run(STEPS, 0, |_, _| {}).unwrap();
     let r = *report.lock().unwrap();
-    (engine_positions(&sim), r.reflections, r.leaked, r.checks)
+    let s = sim.state();
+    let mut v = vec![Vec3::zeros(); s.len()];
+    for k in 0..s.len() {
+        v[s.ids[k] as usize - 1] = s.v[k];
+    }
+    (engine_positions(&sim), v, r.reflections, r.leaked, r.checks)
 }
 
 /// The membrane atoms are left out of LAMMPS's pair lists (bilayer and cytoskeleton start
@@ -314,17 +343,25 @@ const MEMBRANE_APART: &str =
     "neigh_modify exclude type 1 1 exclude type 1 2 exclude type 2 2 exclude type 1 3 exclude type 1 4 exclude type 2 3 exclude type 2 4\n";
 
 fn cell_deck(data: &Path) -> String {
+    cell_deck_with(data, &cell_table(), "leak error")
+}
+
+/// The cell deck with the DPD table `table` and further `fix rbc/bounce` keywords `keywords`;
+/// dumps the final velocities too.
+fn cell_deck_with(data: &Path, table: &Dpd, keywords: &str) -> String {
     format!(
         "processors * 1 1\nunits lj\natom_style angle\natom_modify map array\nboundary p p p\ncomm_modify vel yes\n\
          read_data {}\nangle_style zero\nangle_coeff *\n{}neighbor 0.3 bin\n{MEMBRANE_APART}timestep {DT}\n\
-         group fluid type 3 4\n\
-         fix b fluid rbc/bounce angle_type 1 inner 3 outer 4 check {CHECK} leak error\nfix nve all nve\n\
+         group fluid type 3 4\ngroup bilayer type 1\n\
+         fix b fluid rbc/bounce angle_type 1 inner 3 outer 4 check {CHECK} {keywords}\nfix nve all nve\n\
          thermo_style custom step f_b[1] f_b[2]\nthermo 50\nrun {STEPS}\n\
-         print \"REFLECTIONS $(f_b[1])\"\nprint \"LEAKED $(f_b[2])\"\n{DUMP}",
+         print \"REFLECTIONS $(f_b[1])\"\nprint \"LEAKED $(f_b[2])\"\n{DUMP}{VELOCITIES}",
         data.display(),
-        pair_lines(&cell_table(), 4)
+        pair_lines(table, 4)
     )
 }
+
+const VELOCITIES: &str = "write_dump all custom final_v.dump id vx vy vz modify sort id format float %.17g\n";
 
 /// The engine, LAMMPS on one rank and LAMMPS on two ranks bounce the same fluid atoms off the
 /// moving cell: equal reflection counts, the same trajectory, no leak.
@@ -361,6 +398,75 @@ fn fluid_around_a_moving_cell_runs_the_native_trajectory_on_one_and_two_ranks() 
     assert!(ranks_gap <= 1e-7, "1 and 2 ranks part by {ranks_gap:e}");
 }
 
+/// Total linear momentum of velocities `v` by id (1-based) of the scene's particles.
+fn momentum(scene: &Scene, v: &[Vec3]) -> Vec3 {
+    scene.particles.iter().map(|p| v[p.id as usize - 1] * scene.masses[p.kind as usize]).sum()
+}
+
+/// The cell free in fluid with every pair inert, bilayer mass 2, fluid masses 1 (inner) and 1.5
+/// (outer), so that the bounces and their reactions are the only interaction; the bilayer free
+/// or `held`. The engine and LAMMPS on 1 and 2 ranks run the same trajectory (positions and
+/// velocities), with the same reflections, and conserve total linear momentum when free.
+fn free_cell_in_inert_fluid(held: bool) {
+    let (scene, m) = cell_scene_with([2.0, 2.0, 1.0, 1.5], held);
+    let inert = table(4, &[]);
+    let dir = scratch(SUITE, if held { "held_cell" } else { "free_cell" });
+    let data = dir.join("cell.data");
+    scene.write_data(&data);
+    let keywords = if held { "leak count held bilayer" } else { "leak count" };
+    let mut lammps = Vec::new();
+    for ranks in [1, 2] {
+        let rank_dir = dir.join(format!("np{ranks}"));
+        std::fs::create_dir_all(&rank_dir).unwrap();
+        let out = mpirun_lmp(ranks, &deck(&rank_dir, "in.cell", &cell_deck_with(&data, &inert, keywords)));
+        assert!(out.contains(&format!("{ranks} by 1 by 1 MPI processor grid")), "{out}");
+        let (x, v) = (read_dump(&rank_dir.join("final.dump")), read_dump(&rank_dir.join("final_v.dump")));
+        lammps.push((printed(&out, "REFLECTIONS"), printed(&out, "LEAKED"), x, v));
+    }
+    let (engine_x, engine_v, reflections, leaked, _) = cell_engine_with(&scene, &m, inert, LeakPolicy::Count);
+    let (one, two) = (&lammps[0], &lammps[1]);
+    let initial: Vec<Vec3> = scene.particles.iter().map(|p| p.v).collect();
+    let p0 = momentum(&scene, &initial);
+    let scale: f64 = scene.particles.iter().map(|p| scene.masses[p.kind as usize] * p.v.norm()).sum();
+    let drifts = [&engine_v, &one.3, &two.3].map(|v| (momentum(&scene, v) - p0).amax());
+    let (dx, dv) = (gap(&one.2, &engine_x), gap(&one.3, &engine_v));
+    let (rx, rv) = (gap(&two.2, &one.2), gap(&two.3, &one.3));
+    let membrane_dv = (0..NV).map(|k| (engine_v[k] - initial[k]).amax()).fold(0.0, f64::max);
+    eprintln!(
+        "{} cell, no forces, {STEPS} steps: {reflections} reflections (LAMMPS {} / {}), leaked {leaked}; momentum {p0:?}, \
+         drift engine / 1 rank / 2 ranks {drifts:?} (sum m|v| {scale:.0}); engine vs LAMMPS x {dx:e} v {dv:e}, \
+         1 vs 2 ranks x {rx:e} v {rv:e}; largest bilayer velocity change {membrane_dv:.3}",
+        if held { "held" } else { "free" },
+        one.0,
+        two.0
+    );
+    assert!(reflections > 200, "only {reflections} reflections: the test would be weak");
+    assert_eq!((one.0, two.0), (reflections as f64, reflections as f64), "reflections, LAMMPS 1 and 2 ranks vs engine");
+    assert_eq!((one.1, two.1), (leaked as f64, leaked as f64), "leaked, LAMMPS 1 and 2 ranks vs engine");
+    for (what, d) in [("x, LAMMPS vs engine", dx), ("v, LAMMPS vs engine", dv), ("x, 2 vs 1 ranks", rx), ("v, 2 vs 1 ranks", rv)] {
+        assert!(d <= 1e-9, "{what}: part by {d:e}");
+    }
+    if held {
+        assert_eq!(membrane_dv, 0.0, "held bilayer atoms got a reaction");
+    } else {
+        assert!(membrane_dv > 0.1, "the bilayer got no reaction ({membrane_dv})");
+        // Round-off of sums of ~10^4 terms; the old rule (no reaction) drifts by ~10^3 here.
+        for d in drifts {
+            assert!(d < 1e-13 * scale, "total momentum drifted by {d:e}");
+        }
+    }
+}
+
+#[test]
+fn a_free_cell_in_inert_fluid_conserves_momentum_alike_in_the_engine_and_on_one_and_two_ranks() {
+    free_cell_in_inert_fluid(false);
+}
+
+#[test]
+fn a_held_bilayer_takes_no_reaction_alike_in_the_engine_and_on_one_and_two_ranks() {
+    free_cell_in_inert_fluid(true);
+}
+
 // ---- Errors ----
 
 /// `script` after the Couette setup must fail with a message containing `expected`.
@@ -395,6 +501,7 @@ fn bad_arguments_are_refused_with_clear_messages() {
     refused(&data, &bounce("angle_type 1 inner 1 outer 1"), "must be different atom types");
     refused(&data, &bounce("angle_type 1 inner 1 outer 2 leak maybe"), "leak must be count or error");
     refused(&data, &bounce("angle_type 1 inner 1 outer 2 check 0 leak error"), "needs check N > 0");
+    refused(&data, &bounce("angle_type 1 inner 1 outer 2 held nobody"), "held group nobody does not exist");
     refused(&data, &format!("{}run 0\n", bounce("angle_type 1 inner 1 outer 2")), "angle_type 1 does not exist");
 
     // On the cell: after fix nve, a membrane atom in the group, a wrong type.
