@@ -3,11 +3,13 @@
 
 pub mod bench;
 pub mod bench_fluid;
+pub mod check;
 pub mod mesh;
 pub mod params;
 pub mod run;
 pub mod units;
 pub mod viscosity;
+pub mod gen;
 
 use clap::{Parser, Subcommand};
 
@@ -24,7 +26,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the small built-in scene (a two-component cell at rest in DPD fluid) natively.
+    /// Run a scene (built-in or a file) and write its observables, thermo, trajectory and plot.
     Run(run::RunArgs),
     /// Generate or convert a cell mesh and report its quality.
     Mesh(mesh::MeshArgs),
@@ -38,6 +40,10 @@ pub enum Command {
     BenchFluid(bench_fluid::BenchFluidArgs),
     /// Measure a DPD fluid's viscosity by reverse Poiseuille flow (and in LAMMPS).
     Viscosity(viscosity::ViscosityArgs),
+    /// Cross-check a scene: LAMMPS with the plugin against the native engine (needs feature `lammps`).
+    Check(check::CheckArgs),
+    /// Write the LAMMPS deck of a scene (data file, input deck, parameter report).
+    Gen(gen::GenArgs),
 }
 
 pub fn main() -> anyhow::Result<()> {
@@ -49,5 +55,7 @@ pub fn main() -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::BenchFluid(a) => bench_fluid::run(a),
         Command::Viscosity(a) => viscosity::run(a),
+        Command::Check(a) => check::run(a),
+        Command::Gen(a) => gen::run(a),
     }
 }

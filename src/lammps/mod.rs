@@ -34,3 +34,10 @@ pub mod fix_pipette;
 // Bounce-back boundaries (fix rbc/wall, fix rbc/bounce).
 pub mod fix_bounce;
 pub mod fix_wall;
+
+// The LAMMPS input deck of a scene (rbc gen).
+pub mod deck;
+
+// `rbc check`: a scene in LAMMPS against the native engine.
+#[cfg(feature = "lammps")]
+pub mod check;
