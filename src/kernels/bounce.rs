@@ -19,13 +19,15 @@
 //!   `J` is the one that reverses their relative velocity, `v' − u' = −(v − u)`, where `u` is
 //!   the contact point's velocity (barycentric mix of the corner displacements over Δt) and
 //!   `u' = u + Σ w_k Δv_k`:
-//!   `J = 2 μ (u − v)`, `1/μ = 1/m + Σ_k w_k² / m_k`. Linear momentum is conserved exactly,
-//!   kinetic energy too (`ΔKE = J·(v − u) + |J|²/2μ = 0`, taking the corners' velocities to be
-//!   `u`'s), and angular momentum at the instant of the hit (the impulse pair acts at one
-//!   point). Against held corners only (`1/m_k = 0`) it is the plain bounce-back `v' = 2u − v`.
-//!   The particle travels the rest of the step with `v'` from the hit point;
-//!   if that would still leave it on the far side of the triangle's new plane it is put just in
-//!   front of the triangle's new position instead.
+//!   `J = 2 μ (u − v)`, `1/μ = 1/m + Σ_k w_k² / m_k`. Linear momentum is conserved exactly;
+//!   kinetic energy too, `ΔKE = J·(v − u) + |J|²/2μ = 0`, when the corners moved with their
+//!   velocities over the drift (`u = Σ w_k v_k`); angular momentum at the instant of the hit
+//!   (the impulse pair acts at one point). Against held corners only (`1/m_k = 0`) it is the
+//!   plain bounce-back `v' = 2u − v`. (docs/engine.md, "Bounce-back with reaction", has what
+//!   summing several bounces per step and not moving the corners after the hit do to energy
+//!   and angular momentum.) The particle travels the rest of the step with `v'` from the hit
+//!   point; if that would still leave it on the far side of the triangle's new plane it is put
+//!   just in front of the triangle's new position instead.
 //! - A planar wall normal to an axis sliding with tangential velocity `U` ([`Wall`],
 //!   [`wall_bounce`]): a particle beyond it after the drift crossed at `t* = (p − x_old)/v` along
 //!   the axis, `x_old = x − v Δt`, and continues from the crossing point with `2U − v` for the
