@@ -5,6 +5,7 @@
 
 use rbc::kernels::pipette::Pipette;
 use rbc::observe::Observer;
+use rbc::scene::model::FIRST_ID;
 use rbc::scene::native::{self, Event};
 use rbc::scene::{Load, Model, SourcedScene, BUILTIN};
 use rbc::Vec3;
@@ -32,7 +33,8 @@ fn the_swollen_cell_is_aspirated_further_with_more_suction() {
         let s = &m.initial;
         let n = m.nmembrane();
         let mut x = vec![Vec3::zeros(); n];
-        (0..s.len()).filter(|&i| (s.ids[i] as usize) < n).for_each(|i| x[s.ids[i] as usize] = s.x[i]);
+        let membrane_id = |i: usize| (s.ids[i] - FIRST_ID) as usize;
+        (0..s.len()).filter(|&i| membrane_id(i) < n).for_each(|i| x[membrane_id(i)] = s.x[i]);
         x
     };
     assert_eq!(by_id, m.membrane.positions);
