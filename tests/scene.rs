@@ -136,7 +136,8 @@ fn scene_parsing_never_panics() {
     let mut rng = StdRng::seed_from_u64(7);
     let mut accepted = 0;
     for round in 0..3000 {
-        let base = BUILTIN[round % BUILTIN.len()].1.as_bytes().to_vec();
+        // Unswollen: the micropipette's swelling minimises when its model is built (seconds).
+        let base = BUILTIN[round % BUILTIN.len()].1.replace("swelling = 1.2", "swelling = 1.0").into_bytes();
         let mut bytes = base.clone();
         for _ in 0..rng.gen_range(1..6) {
             if bytes.is_empty() {

@@ -329,9 +329,12 @@ impl Model {
         let mut membrane = Membrane::new();
         membrane.add_cell(&shape, kind, placement).map_err(|e| invalid("cell", e.to_string()))?;
         let dpd = pair_table(fluid, kbt).map_err(|e| invalid("fluid", e.to_string()))?;
+        // An unswollen micropipette scene (V/V0 = 1) starts from the stress-free shape itself.
         if let Experiment::Micropipette { swelling, swelling_stages, .. } = &scene.experiment {
-            let spec = scene.run.minimize.expect("validated");
-            membrane.positions = swell(&membrane, &params, terms, &sim_box, &dpd, *swelling, *swelling_stages, &spec)?;
+            if *swelling != 1.0 {
+                let spec = scene.run.minimize.expect("validated");
+                membrane.positions = swell(&membrane, &params, terms, &sim_box, &dpd, *swelling, *swelling_stages, &spec)?;
+            }
         }
         let inside = |p: &Vec3| {
             (0..3).all(|a| p[a] > sim_box.lo()[a] && p[a] < sim_box.hi()[a])
