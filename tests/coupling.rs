@@ -838,6 +838,10 @@ fn random_numbers_are_symmetric_and_independent_of_call_order() {
         candidates,
     )
     .unwrap();
+    // Exact ties between triangles go to the smallest global-id triple, which every caller
+    // passes (the default, particle indices, are the ids only in the original labelling).
+    let keys = map2.triangles().iter().map(|t| t.map(|p| ids2[p as usize])).collect();
+    let map2 = map2.with_tie_keys(keys).unwrap();
     let f2 = forces(&map2, &x2, &v2, &ids2, 42);
     for old in 0..n {
         assert!((f2[perm[old]] - f[old]).norm() < 1e-12, "particle {old}");

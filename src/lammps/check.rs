@@ -143,8 +143,9 @@ fn read_dump(path: &Path, nmembrane: usize) -> Result<Vec<Vec<Vec3>>> {
     Ok(frames)
 }
 
-fn largest_deviation(a: &[Vec3], b: &[Vec3]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
+/// The largest position deviation and the membrane id where it is.
+fn largest_deviation(a: &[Vec3], b: &[Vec3]) -> (f64, usize) {
+    a.iter().zip(b).enumerate().map(|(k, (p, q))| ((p - q).norm(), k)).fold((0.0, 0), |m, d| if d.0 > m.0 { d } else { m })
 }
 
 /// The short trajectory: dynamic scenes step by step, quasi-static ones stage by stage (the
@@ -175,12 +176,19 @@ pub fn compare_trajectory(model: &Model, plugin: &Path) -> Result<TrajectoryRepo
     if frames.len() != native_frames.len() {
         bail!("LAMMPS wrote {} frames, the engine {}", frames.len(), native_frames.len());
     }
-    let max_deviation: Vec<f64> =
+    let compared: Vec<(f64, usize)> =
         frames.iter().zip(&native_frames).skip(usize::from(dynamic)).map(|(a, b)| largest_deviation(a, b)).collect();
+    let max_deviation: Vec<f64> = compared.iter().map(|d| d.0).collect();
+    let first_divergence = compared
+        .iter()
+        .enumerate()
+        .find(|(_, d)| d.0 > plan::DIVERGENCE)
+        .map(|(k, &(deviation, id))| plan::Divergence { frame: k as u64 + 1, atom: id as u64 + FIRST_ID as u64, deviation });
     Ok(TrajectoryReport {
         kind: if dynamic { "dynamics" } else { "minimisation" }.to_string(),
         steps: steps.unwrap_or(max_deviation.len() as u64),
         max_deviation,
+        first_divergence,
         tolerance: if dynamic { plan::TRAJECTORY_TOLERANCE } else { plan::MINIMUM_TOLERANCE },
     })
 }

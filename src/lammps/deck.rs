@@ -809,7 +809,12 @@ impl<'a> Plan<'a> {
         let model = self.model;
         if model.fluid.is_some() {
             w.push_str("# ---- fluid bounced back off the moving bilayer; cytosol (type 3) inside, plasma (4) outside\n");
-            w.push_str("fix             bounce fluid rbc/bounce angle_type 1 inner 3 outer 4\n");
+            if model.fixed.is_empty() {
+                w.push_str("fix             bounce fluid rbc/bounce angle_type 1 inner 3 outer 4\n");
+            } else {
+                w.push_str("# held vertices take no reaction from the bounces (they are not integrated)\n");
+                w.push_str("fix             bounce fluid rbc/bounce angle_type 1 inner 3 outer 4 held held\n");
+            }
         }
         if let Some(walls) = model.walls {
             w.push_str("# ---- walls at z = 0 and z = H: fluid bounced back with no slip; the frozen wall particles\n");

@@ -333,7 +333,12 @@ impl LocalMesh {
         }
         let n = connections.len();
         let cyto_on_bilayer = atom.iter().copied().find(|&i| is_vertex(i));
-        let map = CouplingMap::from_parts(connections, vertices, tris, offsets, candidates).map_err(CouplingFault::Kernel)?;
+        // Ties go to the smallest atom-ID triple, as in the native engine (whose particle
+        // indices are the IDs), whatever this rank's vertex numbering.
+        let keys = tris.iter().map(|t| t.map(|v| vertex_tag[v as usize] as u32)).collect();
+        let map = CouplingMap::from_parts(connections, vertices, tris, offsets, candidates)
+            .and_then(|m| m.with_tie_keys(keys))
+            .map_err(CouplingFault::Kernel)?;
         Ok(LocalMesh { map, vertex_tag, patch_complete, atom, cyto_on_bilayer, centres, broken: vec![false; n], work: Projections::new() })
     }
 

@@ -167,6 +167,18 @@ pub struct TermReport {
     pub max_force: f64,
 }
 
+/// A deviation beyond round-off: the membrane atom (LAMMPS id) and the step or stage.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Divergence {
+    pub frame: u64,
+    pub atom: u64,
+    pub deviation: f64,
+}
+
+/// A position deviation above this (model lengths) is more than round-off growth over a short
+/// run; the report names where it first happens.
+pub const DIVERGENCE: f64 = 1e-10;
+
 #[derive(Debug, Clone, Serialize)]
 pub struct TrajectoryReport {
     /// What was compared: `"dynamics"` (steps) or `"minimisation"` (stage end shapes).
@@ -174,6 +186,8 @@ pub struct TrajectoryReport {
     pub steps: u64,
     /// Largest position deviation after each step (dynamics) or at the end (one entry).
     pub max_deviation: Vec<f64>,
+    /// Where the deviation first exceeds [`DIVERGENCE`] (round-off stays far below it).
+    pub first_divergence: Option<Divergence>,
     pub tolerance: f64,
 }
 
@@ -226,6 +240,9 @@ impl CheckReport {
                         }
                     }
                     s += "\n";
+                    if let Some(d) = &tr.first_divergence {
+                        s += &format!("first beyond round-off: step {}, atom {} off by {:.2e}\n", d.frame, d.atom, d.deviation);
+                    }
                 }
                 _ => s += &format!("minimisation: end shapes differ by at most {worst:.2e} (tolerance {:.0e})\n", tr.tolerance),
             }

@@ -10,8 +10,15 @@
 //! `dW^A n = ω × n` with `ω` the three independent entries of the antisymmetric part, each of
 //! variance Δt/2, so `⟨(dW^A n)(dW^A n)ᵀ⟩ = (Δt/2)(1 − n n)`; `tr[dW]/3` has variance Δt/3 and
 //! is independent of `ω` (diagonal versus off-diagonal entries). The same distribution is drawn
-//! here from four standard normals `ζ` (one Philox block):
-//! `F_R = √(2kBT/Δt) (√fbs ζ₁₂₃ × n + √cbs ζ₄ n)`.
+//! here from three standard normals `ξ` (of one Philox block):
+//! `F_R = √(2kBT/Δt) (√fbs ξ + (√cbs − √fbs)(ξ·n) n)`: its normal part `√cbs (ξ·n)` and its
+//! tangential part `√fbs (ξ − (ξ·n) n)` are independent Gaussians of variances cbs and
+//! fbs (1 − n n), as required. Written this way, the force depends on `n` only through
+//! `cbs − fbs`: with the paper's `cbs = fbs` the whole dissipative force is `−fbs u + √fbs ξ`,
+//! independent of which of two triangles meeting at an edge or a vertex holds `q`. The triangle
+//! choice there is decided by round-off (the normal jumps, `q` and the weights do not), so a
+//! form that changed with `n` would turn round-off into an O(1) change of the noise and make
+//! two correct codes (or two rank layouts) part after the first such step.
 //! Because the force on `p` and its reactions use the same weights as `u`, the pair obeys
 //! fluctuation–dissipation for any weights, exact or one-third.
 
@@ -53,16 +60,15 @@ pub fn relative_velocity(v: &[Vec3; 4], weights: &[f64; 3]) -> Vec3 {
     v[0] - v[1] * weights[0] - v[2] * weights[1] - v[3] * weights[2]
 }
 
-/// The force on `p`: `−cbs (u·n) n − fbs [u − (u·n) n] + √(2kBT/Δt) (√fbs ζ₁₂₃ × n + √cbs ζ₄ n)`,
-/// for unit normal `n` and standard normals `zeta`.
+/// The force on `p`: `−fbs u − (cbs − fbs)(u·n) n + √(2kBT/Δt) (√fbs ξ + (√cbs − √fbs)(ξ·n) n)`
+/// with `ξ = zeta[0..3]`, for unit normal `n` and standard normals `zeta` (`zeta[3]` unused).
 #[inline]
 pub fn connection_force(th: &Thermostat, u: &Vec3, n: &Vec3, zeta: &[f64; 4]) -> Vec3 {
-    let un = u.dot(n);
-    let tangential = u - n * un;
     let scale = (2.0 * th.kbt / th.dt).sqrt();
-    let omega = Vec3::new(zeta[0], zeta[1], zeta[2]);
-    let random = (omega.cross(n) * th.fbs.sqrt() + n * (th.cbs.sqrt() * zeta[3])) * scale;
-    n * (-th.cbs * un) - tangential * th.fbs + random
+    let xi = Vec3::new(zeta[0], zeta[1], zeta[2]);
+    let (sqrt_c, sqrt_f) = (th.cbs.sqrt(), th.fbs.sqrt());
+    let random = (xi * sqrt_f + n * ((sqrt_c - sqrt_f) * xi.dot(n))) * scale;
+    u * (-th.fbs) - n * ((th.cbs - th.fbs) * u.dot(n)) + random
 }
 
 /// Adds the dissipative and random forces of all intact connections to `f`, at `step`, with

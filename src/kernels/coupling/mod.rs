@@ -138,6 +138,10 @@ pub struct CouplingMap {
     triangles: Vec<[u32; 3]>,
     /// Patch of centre `k`: `candidates[offsets[k]..offsets[k + 1]]`.
     offsets: Vec<u32>,
+    /// Global ids of each triangle's corners: an exact tie between candidates (a cytoskeleton
+    /// vertex on a bilayer vertex is as close to all its triangles) goes to the smallest, so
+    /// every back end and rank layout picks the same triangle whatever its patch order.
+    tie_keys: Vec<[u32; 3]>,
     candidates: Vec<Candidate>,
     min_len: usize,
 }
@@ -251,10 +255,22 @@ impl CouplingMap {
                 connections[j][1]
             )));
         }
-        let particles = triangles.iter().map(|tri| tri.map(|k| vertices[k as usize])).collect();
+        let particles: Vec<[u32; 3]> = triangles.iter().map(|tri| tri.map(|k| vertices[k as usize])).collect();
         let max_index = connections.iter().map(|c| c[0]).chain(vertices.iter().copied()).max();
         let min_len = max_index.map_or(0, |m| m as usize + 1);
-        Ok(CouplingMap { connections, vertices, corners: triangles, triangles: particles, offsets, candidates, min_len })
+        let tie_keys = particles.clone();
+        Ok(CouplingMap { connections, vertices, corners: triangles, triangles: particles, offsets, candidates, min_len, tie_keys })
+    }
+
+    /// Replaces the tie-break keys (by default the triangles' particle indices, which are global
+    /// ids only where particles are indexed by id): one global id triple per triangle, corners
+    /// in the triangle's own order.
+    pub fn with_tie_keys(mut self, keys: Vec<[u32; 3]>) -> Result<CouplingMap, KernelError> {
+        if keys.len() != self.corners.len() {
+            return Err(invalid_input(format!("{} tie keys for {} triangles", keys.len(), self.corners.len())));
+        }
+        self.tie_keys = keys;
+        Ok(self)
     }
 
     /// Number of connections.
@@ -510,7 +526,7 @@ fn search(
     })
 }
 
-/// The nearest candidate of the patch of `centre` to `p` (the first in patch order on a tie),
+/// The nearest candidate of the patch of `centre` to `p` (the smallest tie key on an exact tie),
 /// its closest point and distance. Candidates that `skip` culls against the best so far are not
 /// evaluated; culling only skips candidates that could not have won, so the answer is the same.
 #[inline]
@@ -538,7 +554,8 @@ fn best_in_patch(
         }
         let cp = closest(cand.triangle)?;
         let dist2 = (p - cp.point).norm_squared();
-        if dist2 < best_dist2 {
+        let wins_tie = || map.tie_keys[cand.triangle as usize] < map.tie_keys[patch[best].triangle as usize];
+        if dist2 < best_dist2 || (dist2 == best_dist2 && wins_tie()) {
             (best, best_cp, best_dist2, reach) = (i, cp, dist2, dist2.sqrt());
         }
     }
