@@ -35,8 +35,10 @@ pub fn run(args: CheckArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The plugin `rbc check` and `rbc run --engine lammps` load: `given`, else
+/// `$RBC_LAMMPS_PLUGIN`, else `librbc_lammps_plugin.so` next to this executable.
 #[cfg(feature = "lammps")]
-fn plugin_path(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
+pub fn plugin_path(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
     let path = match given.or_else(|| std::env::var_os("RBC_LAMMPS_PLUGIN").map(PathBuf::from)) {
         Some(p) => p,
         None => std::env::current_exe()?.with_file_name("librbc_lammps_plugin.so"),
@@ -52,6 +54,11 @@ fn plugin_path(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
 
 #[cfg(not(feature = "lammps"))]
 pub fn run(_: CheckArgs) -> anyhow::Result<()> {
+    plugin_path(None).map(|_| ())
+}
+
+#[cfg(not(feature = "lammps"))]
+pub fn plugin_path(_: Option<PathBuf>) -> anyhow::Result<PathBuf> {
     anyhow::bail!(
         "this rbc was built without LAMMPS: rebuild with `cargo build --release --features lammps` after `bash scripts/setup-lammps.sh` (docs/lammps.md)"
     )

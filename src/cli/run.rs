@@ -7,7 +7,7 @@ use crate::observe::{dump, plot, thermo, Observer, Table};
 use crate::scene::model::Protocol;
 use crate::scene::native::{self, Event, Progress};
 use crate::scene::{Model, SourcedScene};
-use anyhow::{bail, Context};
+use anyhow::Context;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -23,7 +23,7 @@ pub const DEFAULT_DUMP_EVERY: u64 = 100;
 pub enum Engine {
     /// The native Rust engine.
     Native,
-    /// LAMMPS with the rbc plugin (not wired into `rbc run` yet).
+    /// LAMMPS with the rbc plugin, in process (needs the `lammps` feature and the plugin).
     Lammps,
 }
 
@@ -58,6 +58,10 @@ pub struct RunArgs {
     /// Output folder (created; default out/<scene name>).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// The LAMMPS plugin for --engine lammps: default `$RBC_LAMMPS_PLUGIN`, else
+    /// `librbc_lammps_plugin.so` next to this executable.
+    #[arg(long)]
+    pub plugin: Option<PathBuf>,
 }
 
 fn create(path: &Path) -> anyhow::Result<BufWriter<File>> {
@@ -108,11 +112,10 @@ impl Outputs {
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let name = args.scene.as_deref().unwrap_or(DEFAULT_SCENE);
-    if args.engine == Engine::Lammps {
-        bail!(
-            "--engine lammps is not wired into `rbc run` yet: run the scene with --engine native, or write its LAMMPS deck with the deck writer and run that in LAMMPS (docs/lammps.md)"
-        );
-    }
+    let plugin = match args.engine {
+        Engine::Lammps => Some(super::check::plugin_path(args.plugin.clone())?),
+        Engine::Native => None,
+    };
     let steps = args.steps.or(args.scene.is_none().then_some(DEFAULT_STEPS));
     let mut sourced = SourcedScene::load(name)?;
     if args.scene.is_none() {
@@ -125,7 +128,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
 
     let mut observer = Observer::new(&model)?;
-    let mut run = native::simulation(&model, args.threads)?;
     let nmembrane = model.nmembrane();
     let types: Vec<u32> = model.initial.types[..nmembrane].to_vec();
     let fluid = model.initial.len() - nmembrane;
@@ -164,7 +166,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 
     let mut progress = ProgressLine { started: Instant::now(), last: None };
     let every = gcd(thermo_every, dump_every);
-    let result = run.drive(&model, steps, every, |event| match event {
+    let handle = |event: Event| match event {
         Event::Sample(s) => {
             let step = s.thermo.step;
             let (is_thermo, is_frame) = match &s.stage {
@@ -186,9 +188,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         }
         Event::Progress(p) => progress.show(&p),
-    });
+    };
+    match &plugin {
+        None => native::simulation(&model, args.threads)?.drive(&model, steps, every, handle)?,
+        Some(plugin) => run_in_lammps(&model, &dir, plugin, steps, every, handle)?,
+    }
     eprintln!();
-    result?;
     out.trajectory.flush()?;
     if let Some(e) = out.error {
         return Err(e).context(format!("writing the output in {}", dir.display()));
@@ -221,6 +226,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     println!("wrote {} ({:.1} s)", names.join(", "), progress.started.elapsed().as_secs_f64());
     Ok(())
+}
+
+#[cfg(feature = "lammps")]
+fn run_in_lammps(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every: u64, on: impl FnMut(Event)) -> anyhow::Result<()> {
+    crate::lammps::run::drive(model, dir, plugin, steps, every, on)
+}
+
+#[cfg(not(feature = "lammps"))]
+fn run_in_lammps(_: &Model, _: &Path, _: &Path, _: Option<u64>, _: u64, _: impl FnMut(Event)) -> anyhow::Result<()> {
+    unreachable!("plugin_path refuses --engine lammps without the lammps feature")
 }
 
 fn gcd(a: u64, b: u64) -> u64 {

@@ -104,7 +104,7 @@ impl EnergyTerm {
     }
 
     /// The LAMMPS thermo keyword that holds it.
-    fn keyword(self) -> &'static str {
+    pub fn keyword(self) -> &'static str {
         match self {
             EnergyTerm::Springs => "ebond",
             EnergyTerm::Bending => "edihed",
@@ -119,6 +119,11 @@ impl EnergyTerm {
 /// Thermo columns of the cell's current area and volume.
 pub const AREA_COLUMN: &str = "A_cell";
 pub const VOLUME_COLUMN: &str = "V_cell";
+/// The thermo keywords behind them (fix rbc/volume's array, every deck has it), and the count of
+/// broken connections (fix rbc/coupling's vector, decks with coupling).
+pub const AREA_KEYWORD: &str = "f_shape[1][2]";
+pub const VOLUME_KEYWORD: &str = "f_shape[1][4]";
+pub const BROKEN_KEYWORD: &str = "f_link[1]";
 
 /// The three files of a scene's deck, as text.
 #[derive(Debug, Clone, PartialEq)]
@@ -840,8 +845,8 @@ impl<'a> Plan<'a> {
             names.push((e.keyword(), e.column()));
         }
         if self.coupling() {
-            cols.push("f_link[1]".into());
-            names.push(("f_link[1]", "broken"));
+            cols.push(BROKEN_KEYWORD.into());
+            names.push((BROKEN_KEYWORD, "broken"));
         }
         if let Load::Pipette { .. } = model.load {
             cols.push("f_pipette".into());
@@ -855,10 +860,10 @@ impl<'a> Plan<'a> {
             names.push(("f_pull_plus", "E_load_plus"));
             names.push(("f_pull_minus", "E_load_minus"));
         }
-        cols.push("f_shape[1][2]".into());
-        cols.push("f_shape[1][4]".into());
-        names.push(("f_shape[1][2]", AREA_COLUMN));
-        names.push(("f_shape[1][4]", VOLUME_COLUMN));
+        cols.push(AREA_KEYWORD.into());
+        cols.push(VOLUME_KEYWORD.into());
+        names.push((AREA_KEYWORD, AREA_COLUMN));
+        names.push((VOLUME_KEYWORD, VOLUME_COLUMN));
         match model.load {
             Load::Patches { .. } => {
                 // Thermo columns must exist from the first run: the loads start at zero.

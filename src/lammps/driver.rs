@@ -215,6 +215,22 @@ impl Lammps {
         Ok(unsafe { std::slice::from_raw_parts(p, len) }.to_vec())
     }
 
+    /// The value of an equal-style expression, e.g. `f_shape[1][4]` or `c_myTemp/2` (through a
+    /// scratch `equal` variable, which reaches fix and compute values the thermo look-up does not).
+    pub fn evaluate(&mut self, expression: &str) -> Result<f64> {
+        self.command(&format!("variable rbc_driver_eval equal \"{expression}\""))?;
+        let name = cstring("rbc_driver_eval")?;
+        let p = unsafe { sys::lammps_extract_variable(self.handle, name.as_ptr(), std::ptr::null()) } as *mut f64;
+        self.check(&format!("(evaluating {expression})"))?;
+        if p.is_null() {
+            return Err(LammpsError::Usage(format!("{expression} cannot be evaluated")));
+        }
+        // An equal-style variable comes back as a freshly allocated double.
+        let value = unsafe { *p };
+        unsafe { sys::lammps_free(p as *mut c_void) };
+        Ok(value)
+    }
+
     /// A global scalar of compute `id`.
     pub fn compute_scalar(&mut self, id: &str) -> Result<f64> {
         let c = cstring(id)?;

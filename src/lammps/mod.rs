@@ -41,3 +41,7 @@ pub mod deck;
 // `rbc check`: a scene in LAMMPS against the native engine.
 #[cfg(feature = "lammps")]
 pub mod check;
+
+// `rbc run --engine lammps`: a scene's deck executed in the in-process LAMMPS.
+#[cfg(feature = "lammps")]
+pub mod run;
