@@ -79,31 +79,33 @@ fn native_forces(model: &Model, stage: Option<usize>) -> Result<(Vec<Vec3>, f64)
     Ok((by_id, tally.energy))
 }
 
+/// Step-0 forces of one term: the deck of `lammps` in LAMMPS against `native` on the engine
+/// (the same model, except in tests that prove the comparison can fail).
+pub fn term_report(term: &str, lammps: &Model, native: &Model, plugin: &Path, stage: Option<usize>) -> Result<TermReport> {
+    let scratch = Scratch::new(term)?;
+    let options = DeckOptions { setup_only: true, setup_stage: stage, ..DeckOptions::default() };
+    let deck = Deck::build(lammps, &options).with_context(|| format!("deck of the {term} term"))?;
+    let mut lmp = run_deck(&deck, scratch.path(), plugin, &[])?;
+    let (f_lammps, e_lammps) = lammps_forces(&mut lmp)?;
+    drop(lmp);
+    let (f_native, e_native) = native_forces(native, stage).with_context(|| format!("native {term} term"))?;
+    if f_lammps.len() != f_native.len() {
+        bail!("{term}: LAMMPS has {} atoms, the engine {}", f_lammps.len(), f_native.len());
+    }
+    Ok(TermReport {
+        term: term.to_string(),
+        max_rel_force_error: plan::relative_force_error(&f_lammps, &f_native),
+        max_force: f_native.iter().map(|f| f.norm()).fold(0.0, f64::max),
+        energy_native: e_native,
+        energy_lammps: e_lammps,
+        rel_energy_error: plan::relative_error(e_lammps, e_native),
+    })
+}
+
 /// Step-0 forces of each term alone, LAMMPS against native.
 pub fn compare_terms(model: &Model, plugin: &Path) -> Result<Vec<TermReport>> {
     let stage = plan::check_stage(model);
-    let mut reports = Vec::new();
-    for case in plan::term_cases(model) {
-        let scratch = Scratch::new(case.term)?;
-        let options = DeckOptions { setup_only: true, setup_stage: stage, ..DeckOptions::default() };
-        let deck = Deck::build(&case.model, &options).with_context(|| format!("deck of the {} term", case.term))?;
-        let mut lmp = run_deck(&deck, scratch.path(), plugin, &[])?;
-        let (f_lammps, e_lammps) = lammps_forces(&mut lmp)?;
-        drop(lmp);
-        let (f_native, e_native) = native_forces(&case.model, stage).with_context(|| format!("native {} term", case.term))?;
-        if f_lammps.len() != f_native.len() {
-            bail!("{}: LAMMPS has {} atoms, the engine {}", case.term, f_lammps.len(), f_native.len());
-        }
-        reports.push(TermReport {
-            term: case.term.to_string(),
-            max_rel_force_error: plan::relative_force_error(&f_lammps, &f_native),
-            max_force: f_native.iter().map(|f| f.norm()).fold(0.0, f64::max),
-            energy_native: e_native,
-            energy_lammps: e_lammps,
-            rel_energy_error: plan::relative_error(e_lammps, e_native),
-        });
-    }
-    Ok(reports)
+    plan::term_cases(model).iter().map(|case| term_report(case.term, &case.model, &case.model, plugin, stage)).collect()
 }
 
 /// Membrane positions (unwrapped, by id) of each frame of a LAMMPS text dump with columns
@@ -151,11 +153,20 @@ fn largest_deviation(a: &[Vec3], b: &[Vec3]) -> (f64, usize) {
 /// The short trajectory: dynamic scenes step by step, quasi-static ones stage by stage (the
 /// first two stages).
 pub fn compare_trajectory(model: &Model, plugin: &Path) -> Result<TrajectoryReport> {
-    let mut model = model.clone();
+    compare_trajectories(model, model, plugin)
+}
+
+/// [`compare_trajectory`] of the deck of `lammps` against `native` on the engine.
+pub fn compare_trajectories(lammps: &Model, native: &Model, plugin: &Path) -> Result<TrajectoryReport> {
+    let truncated = |m: &Model| {
+        let mut m = m.clone();
+        if let Protocol::QuasiStatic { stages, .. } = &mut m.protocol {
+            stages.truncate(2);
+        }
+        m
+    };
+    let (model, native_model) = (truncated(lammps), truncated(native));
     let dynamic = matches!(model.protocol, Protocol::Dynamics { .. });
-    if let Protocol::QuasiStatic { stages, .. } = &mut model.protocol {
-        stages.truncate(2);
-    }
     let steps = dynamic.then_some(plan::TRAJECTORY_STEPS);
     let scratch = Scratch::new("trajectory")?;
     let deck = Deck::build(&model, &DeckOptions { steps, ..DeckOptions::default() })?;
@@ -163,9 +174,9 @@ pub fn compare_trajectory(model: &Model, plugin: &Path) -> Result<TrajectoryRepo
     drop(run_deck(&deck, scratch.path(), plugin, &vars)?);
     let frames = read_dump(&scratch.path().join(format!("{}.lammpstrj", model.scene.name)), model.nmembrane())?;
 
-    let mut run = native::simulation(&model, 1)?;
+    let mut run = native::simulation(&native_model, 1)?;
     let mut native_frames = Vec::new();
-    run.drive(&model, steps, 1, |event| {
+    run.drive(&native_model, steps, 1, |event| {
         if let Event::Sample(s) = event {
             if dynamic || s.stage.is_some() {
                 native_frames.push(s.x.clone());
