@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod bench_fluid;
+pub mod bench_membrane;
 pub mod check;
 pub mod mesh;
 pub mod params;
@@ -38,6 +39,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Measure the native engine on DPD water, against LAMMPS when it is installed.
     BenchFluid(bench_fluid::BenchFluidArgs),
+    /// Measure a whole membrane step (every term) natively and in LAMMPS with the plugin.
+    BenchMembrane(bench_membrane::BenchMembraneArgs),
     /// Measure a DPD fluid's viscosity by reverse Poiseuille flow (and in LAMMPS).
     Viscosity(viscosity::ViscosityArgs),
     /// Cross-check a scene: LAMMPS with the plugin against the native engine (needs feature `lammps`).
@@ -54,6 +57,7 @@ pub fn main() -> anyhow::Result<()> {
         Command::Params(a) => params::run(a),
         Command::Bench(a) => bench::run(a),
         Command::BenchFluid(a) => bench_fluid::run(a),
+        Command::BenchMembrane(a) => bench_membrane::run(a),
         Command::Viscosity(a) => viscosity::run(a),
         Command::Check(a) => check::run(a),
         Command::Gen(a) => gen::run(a),

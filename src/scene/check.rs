@@ -45,12 +45,10 @@ pub fn term_cases(model: &Model) -> Vec<TermCase> {
     let none = MembraneTerms { coupling_reaction: t.coupling_reaction, ..MembraneTerms::none() };
     let mean_l0 = model.shape.edge_length.iter().sum::<f64>() / model.shape.edge_length.len() as f64;
     let membrane_only = |terms: MembraneTerms| {
-        let mut m = model.clone();
+        let mut m = without_fluid(model);
         m.terms = terms;
-        m.fluid = None::<Fluid>;
-        m.walls = None;
         m.load = Load::None;
-        m.initial = deformed(&membrane_state(&model.initial, model.nmembrane()), &model.fixed, model.scene.seed, mean_l0);
+        m.initial = deformed(&m.initial, &model.fixed, model.scene.seed, mean_l0);
         m
     };
     let prestressed = matches!(model.params.two().map(|p| p.cytoskeleton.repulsion), Some(Repulsion::Area { .. }));
@@ -103,6 +101,16 @@ fn deformed(state: &State, fixed: &[u32], seed: u32, mean_l0: f64) -> State {
         }
     }
     out
+}
+
+/// `model` without its fluid, walls and wall particles: the membrane alone, with its terms and
+/// loads.
+pub fn without_fluid(model: &Model) -> Model {
+    let mut m = model.clone();
+    m.fluid = None::<Fluid>;
+    m.walls = None;
+    m.initial = membrane_state(&model.initial, model.nmembrane());
+    m
 }
 
 /// The membrane particles (ids below `nmembrane`) of `state`.
