@@ -38,11 +38,29 @@ fn rbc_run_without_a_scene_runs_the_default_and_writes_every_output() {
 }
 
 #[test]
-fn rbc_run_on_lammps_says_it_is_not_wired_yet() {
+fn rbc_run_refuses_a_missing_plugin_and_an_unknown_scene() {
     let dir = std::env::temp_dir().join(format!("rbc-run-lammps-{}", std::process::id()));
-    let out = rbc(&["run", "fluctuations", "--engine", "lammps"], &dir);
+    let out = rbc(&["run", "fluctuations", "--engine", "lammps", "--plugin", "/no/such/plugin.so"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not wired"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(err.contains("no LAMMPS plugin at /no/such/plugin.so") || err.contains("built without LAMMPS"), "{err}");
     let out = rbc(&["run", "no-such-scene"], &dir);
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("not a built-in scene"));
+}
+
+/// `rbc mesh --lammps-data` writes a two-component cell on the mesh: 2 Nv atoms, the
+/// cytoskeleton springs and both networks' viscous bonds (3 E), the bilayer triangles
+/// (F = 2 Nv − 4) and a dihedral per edge (E = 3 Nv − 6), with reference positions.
+#[test]
+fn rbc_mesh_writes_a_cell_data_file() {
+    let path = std::env::temp_dir().join(format!("rbc-mesh-{}.data", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_rbc")).args(["mesh", "--nv", "120", "--lammps-data"]).arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (nv, edges, faces) = (120, 3 * 120 - 6, 2 * 120 - 4);
+    for header in [format!("{} atoms", 2 * nv), format!("{} bonds", 3 * edges), format!("{faces} angles"), format!("{edges} dihedrals")] {
+        assert!(text.lines().any(|l| l.trim() == header), "no `{header}` in the header");
+    }
+    assert!(text.contains("\nrbc_xref\n") && text.contains("\nrbc_link\n"));
+    let _ = std::fs::remove_file(&path);
 }

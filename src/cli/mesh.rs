@@ -34,6 +34,21 @@ pub struct MeshArgs {
     /// Also write the mesh to this file; the format follows the extension (.off or .obj).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Also write a LAMMPS data file of a cell on this mesh (stress-free at the mesh, every
+    /// membrane term's topology: springs, bilayer viscosity bonds, triangles, dihedrals, the
+    /// coupling partners and the reference positions for `fix property/atom d2_rbc_xref`), in a
+    /// periodic box 8 µm wider than the cell, in the default model units (docs/deck.md).
+    #[arg(long)]
+    pub lammps_data: Option<PathBuf>,
+    /// The cell model of --lammps-data.
+    #[arg(long, value_enum, default_value_t = CellModelArg::TwoComponent, requires = "lammps_data")]
+    pub model: CellModelArg,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CellModelArg {
+    TwoComponent,
+    OneComponent,
 }
 
 const UNITS_HELP: &str = "Units: all lengths are µm, areas µm², volumes µm³, angles degrees, for generated meshes \
@@ -62,6 +77,13 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.output {
         io::write(&mesh, path)?;
     }
+    let data = match &args.lammps_data {
+        Some(path) => Some((path, cell_data(&mesh, &report, args.model)?)),
+        None => None,
+    };
+    if let Some((path, text)) = &data {
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
     // Written with `?` rather than `println!`, so a closed pipe (`| head`) is an error, not a panic.
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -71,8 +93,47 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
         if let Some(path) = &args.output {
             writeln!(out, "wrote {}", path.display())?;
         }
+        if let Some((path, _)) = &data {
+            let kind = match args.model {
+                CellModelArg::TwoComponent => "two-component",
+                CellModelArg::OneComponent => "one-component",
+            };
+            writeln!(out, "wrote {} (LAMMPS data file of a {kind} cell; styles and coefficients: rbc gen, docs/deck.md)", path.display())?;
+        }
     }
     Ok(())
+}
+
+/// The data file of a cell on `mesh`: the tank-treading scene (which holds every membrane
+/// term) on this mesh, its fluid and walls left out, in a periodic box around the cell.
+fn cell_data(mesh: &Mesh, report: &quality::QualityReport, model: CellModelArg) -> anyhow::Result<String> {
+    use crate::lammps::deck::{Deck, DeckOptions};
+    use crate::scene::{check::without_fluid, spec::CellModel, Model, SourcedScene};
+    let dir = std::env::temp_dir().join(format!("rbc-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let file = dir.join("cell.off");
+    io::write(mesh, &file)?;
+    let mut sourced = SourcedScene::load("tank-treading")?;
+    let margin = 8.0;
+    let size = report.bounding_box_um.map(|l| l + margin);
+    sourced.source = "rbc mesh".into();
+    let scene = &mut sourced.scene;
+    scene.name = "cell".into();
+    scene.description = "a cell on a user mesh, written by rbc mesh".into();
+    scene.cell.nv = None;
+    scene.cell.mesh = Some(file.clone());
+    scene.cell.tilt = 0.0;
+    scene.domain.size = size;
+    if model == CellModelArg::OneComponent {
+        scene.cell.model = CellModel::OneComponent;
+        (scene.cell.coupling_stiffness, scene.cell.coupling_friction) = (None, None);
+    }
+    let built = Model::build(&sourced);
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut cell = without_fluid(&built?);
+    cell.sim_box = crate::engine::SimBox::new(crate::Vec3::zeros(), crate::Vec3::from(size), [true; 3])?;
+    cell.initial.v.iter_mut().for_each(|v| *v = crate::Vec3::zeros());
+    Ok(Deck::build(&cell, &DeckOptions::default())?.data)
 }
 
 fn obtain_mesh(args: &MeshArgs) -> anyhow::Result<(Mesh, String)> {
