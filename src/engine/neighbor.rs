@@ -209,6 +209,11 @@ pub struct NeighborList {
     layers: Vec<Layer>,
     x_at_build: Vec<Vec3>,
     builds: u64,
+    /// `listed[ti * ntypes + tj]`: whether pairs of these types are listed at all (all when
+    /// empty). Types that never interact stay out of the lists: a dense membrane's own pairs
+    /// would otherwise outnumber the fluid's many times over.
+    listed: Vec<bool>,
+    ntypes: usize,
 }
 
 impl NeighborList {
@@ -227,7 +232,19 @@ impl NeighborList {
             layers: Vec::new(),
             x_at_build: Vec::new(),
             builds: 0,
+            listed: Vec::new(),
+            ntypes: 0,
         })
+    }
+
+    /// Lists only the pairs of types `(ti, tj)` with `listed[ti * ntypes + tj]` (a symmetric
+    /// table), from the next build on.
+    pub fn restrict_to(&mut self, listed: Vec<bool>, ntypes: usize) -> Result<(), EngineError> {
+        if listed.len() != ntypes * ntypes || (0..ntypes).any(|i| (0..ntypes).any(|j| listed[i * ntypes + j] != listed[j * ntypes + i])) {
+            return Err(EngineError::BadParameter(format!("a listed-pairs table must be symmetric, {ntypes} × {ntypes}")));
+        }
+        (self.listed, self.ntypes) = (listed, ntypes);
+        Ok(())
     }
 
     pub fn grid(&self) -> &CellGrid {
@@ -333,11 +350,15 @@ impl NeighborList {
         let layer_cells = nx * ny;
         self.layers.resize_with(nz, Layer::default);
         let (grid, cell_start, rlist2) = (&self.grid, &self.cell_start, self.list_cutoff * self.list_cutoff);
+        if let Some(i) = state.types.iter().position(|&t| !self.listed.is_empty() && t as usize >= self.ntypes) {
+            return Err(EngineError::BadState(format!("particle id {} has type {} beyond the {} of the pair table", state.ids[i], state.types[i], self.ntypes)));
+        }
+        let filter = PairFilter { listed: &self.listed, ntypes: self.ntypes, types: &state.types };
         let x = &state.x;
         self.layers.par_iter_mut().with_max_len(1).enumerate().for_each(|(cz, layer)| {
             layer.start = cell_start[cz * layer_cells];
             layer.end = cell_start[(cz + 1) * layer_cells];
-            build_layer(grid, cell_start, x, rlist2, cz, layer);
+            build_layer(grid, cell_start, x, &filter, rlist2, cz, layer);
         });
         self.x_at_build.clone_from(&state.x);
         self.builds += 1;
@@ -357,8 +378,27 @@ impl NeighborList {
     }
 }
 
+/// Which type pairs are listed (see [`NeighborList::restrict_to`]).
+struct PairFilter<'a> {
+    listed: &'a [bool],
+    ntypes: usize,
+    types: &'a [u32],
+}
+
+impl PairFilter<'_> {
+    /// The listed flags of `i` against every type (`None`: all listed).
+    #[inline]
+    fn row(&self, i: usize) -> Option<&[bool]> {
+        if self.listed.is_empty() {
+            return None;
+        }
+        let t = self.types[i] as usize;
+        Some(&self.listed[t * self.ntypes..(t + 1) * self.ntypes])
+    }
+}
+
 /// Fills the lists of z-layer `cz`.
-fn build_layer(grid: &CellGrid, cell_start: &[usize], x: &[Vec3], rlist2: f64, cz: usize, layer: &mut Layer) {
+fn build_layer(grid: &CellGrid, cell_start: &[usize], x: &[Vec3], filter: &PairFilter, rlist2: f64, cz: usize, layer: &mut Layer) {
     let [nx, ny, _] = grid.n;
     layer.offsets.clear();
     layer.neighbours.clear();
@@ -372,11 +412,19 @@ fn build_layer(grid: &CellGrid, cell_start: &[usize], x: &[Vec3], rlist2: f64, c
             grid.half_stencil([cx, cy, cz], &mut same, &mut next);
             for i in cell_start[cell]..cell_start[cell + 1] {
                 let xi = x[i];
+                let row = filter.row(i);
+                if row.is_some_and(|r| !r.contains(&true)) {
+                    // A type that interacts with nothing: no candidates to look at.
+                    layer.offsets.push(layer.neighbours.len() as u32);
+                    layer.offsets.push(layer.neighbours.len() as u32);
+                    continue;
+                }
+                let listed = (row, filter.types);
                 // The first run starts with the cell itself, where only j > i are new pairs.
-                scratch.append(layer, grid, cell_start, x, rlist2, &xi, &same, i + 1);
+                scratch.append(layer, grid, cell_start, x, listed, rlist2, &xi, &same, i + 1);
                 layer.offsets.push(layer.neighbours.len() as u32);
                 if let Some(first) = next.first() {
-                    scratch.append(layer, grid, cell_start, x, rlist2, &xi, &next, cell_start[first.first]);
+                    scratch.append(layer, grid, cell_start, x, listed, rlist2, &xi, &next, cell_start[first.first]);
                 }
                 layer.offsets.push(layer.neighbours.len() as u32);
             }
@@ -397,7 +445,18 @@ impl Scratch {
     /// so the loop has no unpredictable branch.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    fn append(&mut self, layer: &mut Layer, grid: &CellGrid, cell_start: &[usize], x: &[Vec3], rlist2: f64, xi: &Vec3, runs: &[Run], from: usize) {
+    fn append(
+        &mut self,
+        layer: &mut Layer,
+        grid: &CellGrid,
+        cell_start: &[usize],
+        x: &[Vec3],
+        (row, types): (Option<&[bool]>, &[u32]),
+        rlist2: f64,
+        xi: &Vec3,
+        runs: &[Run],
+        from: usize,
+    ) {
         let reach = rlist2.sqrt();
         let candidates: usize = runs.iter().map(|r| cell_start[r.last + 1] - cell_start[r.first]).sum();
         if self.j.len() < candidates {
@@ -418,7 +477,8 @@ impl Scratch {
                 let (dx, dy, dz) = (xj.x - s.x, xj.y - s.y, xj.z - s.z);
                 hit_j[hits] = j as u32;
                 hit_code[hits] = run.code;
-                hits += (dx * dx + dy * dy + dz * dz < rlist2) as usize;
+                let listed = row.map_or(true, |r| r[types[j] as usize]);
+                hits += (listed && dx * dx + dy * dy + dz * dz < rlist2) as usize;
             }
         }
         layer.neighbours.extend_from_slice(&hit_j[..hits]);

@@ -141,7 +141,12 @@ impl Simulation {
             .map_err(|e| EngineError::BadParameter(format!("cannot start {} threads: {e}", settings.threads)))?;
         let pool = Arc::new(pool);
         let pair = DpdForces::new(dpd);
-        let neighbors = NeighborList::new(&sim_box, pair.max_cutoff(), settings.skin)?;
+        let mut neighbors = NeighborList::new(&sim_box, pair.max_cutoff(), settings.skin)?;
+        // Only the type pairs that interact are listed (LAMMPS lists a pair of zero cut-off
+        // only within the skin; the engine not at all).
+        let nt = pair.dpd().ntypes();
+        let listed = (0..nt * nt).map(|k| pair.dpd().pair(k / nt, k % nt).range_squared() > 0.0).collect();
+        neighbors.restrict_to(listed, nt)?;
         let inverse_masses = state.inverse_masses();
         let mut sim = Simulation {
             state,
