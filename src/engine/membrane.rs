@@ -170,6 +170,9 @@ pub struct MembraneForces {
     x: Vec<Vec3>,
     v: Vec<Vec3>,
     f: Vec<Vec3>,
+    /// The membrane viscosity's forces, computed beside the other terms (on a second thread
+    /// when there is one) and added after them, in that order whatever the thread count.
+    f_viscous: Vec<Vec3>,
     cell_energy: Vec<f64>,
     report: Arc<Mutex<MembraneReport>>,
     /// Each cell's reference `V0`, which [`MembraneForces::set_volume_ratio`] scales.
@@ -342,6 +345,7 @@ impl MembraneForces {
             x: vec![Vec3::zeros(); nparticles],
             v: vec![Vec3::zeros(); nparticles],
             f: vec![Vec3::zeros(); nparticles],
+            f_viscous: vec![Vec3::zeros(); nparticles],
             cell_energy: vec![0.0; ncells],
             report: Arc::new(Mutex::new(report)),
             reference_volume0: membrane.cells.iter().map(|c| c.volume0).collect(),
@@ -354,15 +358,52 @@ impl MembraneForces {
         Arc::clone(&self.report)
     }
 
-    /// Evaluates every switched-on term on membrane-id-ordered `x` and `v` into `self.f`.
+    /// Evaluates every switched-on term on membrane-id-ordered `x` and `v` into `self.f`: the
+    /// membrane viscosity (the costliest term) beside all the others, then added to them.
     fn evaluate(&mut self, step: u64, dt: f64, seed: u32) -> Result<(Tally, MembraneReport), EngineError> {
-        let t = self.terms;
-        let (x, v, f) = (&self.x, &self.v, &mut self.f);
+        let (viscous, others) = rayon::join(
+            || {
+                let f = &mut self.f_viscous;
+                f.iter_mut().for_each(|fk| *fk = Vec3::zeros());
+                let mut tally = Tally::default();
+                if self.terms.viscosity {
+                    for (p, edges) in &self.viscous {
+                        tally += viscosity::accumulate(p, edges, &self.x, &self.v, &self.ids, seed, step, dt, f)
+                            .map_err(kernel_error("membrane viscosity", step))?;
+                    }
+                }
+                Ok::<Tally, EngineError>(tally)
+            },
+            || Self::evaluate_elastic_and_coupling(
+                self.terms,
+                (&self.x, &self.v, &self.ids, &mut self.f),
+                (&self.springs, &self.surfaces, &mut self.coupling),
+                (&self.area0, &self.volume0, &mut self.cell_energy),
+                (step, dt, seed),
+            ),
+        );
+        let (mut tally, report) = others?;
+        tally += viscous?;
+        if self.terms.viscosity {
+            self.f.iter_mut().zip(&self.f_viscous).for_each(|(f, fv)| *f += fv);
+        }
+        Ok((tally, report))
+    }
+
+    /// Every term but the membrane viscosity, into `f`.
+    #[allow(clippy::type_complexity)]
+    fn evaluate_elastic_and_coupling(
+        t: MembraneTerms,
+        (x, v, ids, f): (&[Vec3], &[Vec3], &[u32], &mut Vec<Vec3>),
+        (springs, surfaces, coupling): (&[SpringSet], &[SurfaceSet], &mut Option<CouplingSet>),
+        (area0, volume0, cell_energy): (&[f64], &[f64], &mut Vec<f64>),
+        (step, dt, seed): (u64, f64, u32),
+    ) -> Result<(Tally, MembraneReport), EngineError> {
         f.iter_mut().for_each(|fk| *fk = Vec3::zeros());
         let mut tally = Tally::default();
-        let ncells = self.area0.len();
+        let ncells = area0.len();
         let mut report = MembraneReport { step, cell_area: vec![0.0; ncells], cell_volume: vec![0.0; ncells], ..Default::default() };
-        for s in &self.springs {
+        for s in springs {
             if t.springs {
                 let tl = spring::accumulate(&s.law, &s.edges, &s.rest, x, f).map_err(kernel_error("springs", step))?;
                 report.springs += tl.energy;
@@ -375,12 +416,12 @@ impl MembraneForces {
                 tally += tl;
             }
         }
-        for s in &self.surfaces {
+        for s in surfaces {
             // Phase 1 of the per-cell terms; both networks write disjoint cells.
             area::totals(&s.triangles, &s.triangle_cell, x, &mut report.cell_area).map_err(kernel_error("area", step))?;
             volume::totals(&s.triangles, &s.triangle_cell, x, &mut report.cell_volume).map_err(kernel_error("volume", step))?;
         }
-        for s in &self.surfaces {
+        for s in surfaces {
             if t.bending {
                 let tl = bending::accumulate(&s.bending, &s.dihedrals, &s.faces, x, f).map_err(kernel_error("bending", step))?;
                 report.bending += tl.energy;
@@ -393,47 +434,47 @@ impl MembraneForces {
                 tally += tl;
             }
             if let Some(global) = s.global.as_ref().filter(|_| t.global_area) {
-                self.cell_energy.iter_mut().for_each(|e| *e = 0.0);
+                cell_energy.iter_mut().for_each(|e| *e = 0.0);
                 tally += area::accumulate_global(
                     global,
                     &s.triangles,
                     &s.triangle_cell,
                     &report.cell_area,
-                    &self.area0,
+                    area0,
                     x,
                     f,
-                    &mut self.cell_energy,
+                    cell_energy,
                 )
                 .map_err(kernel_error("global area", step))?;
-                let e = cells_of(&s.triangle_cell, &self.cell_energy);
+                let e = cells_of(&s.triangle_cell, cell_energy);
                 report.global_area += e;
                 tally.energy += e;
             }
             if t.volume {
-                self.cell_energy.iter_mut().for_each(|e| *e = 0.0);
+                cell_energy.iter_mut().for_each(|e| *e = 0.0);
                 tally += volume::accumulate(
                     &s.volume,
                     &s.triangles,
                     &s.triangle_cell,
                     &report.cell_volume,
-                    &self.volume0,
+                    volume0,
                     x,
                     f,
-                    &mut self.cell_energy,
+                    cell_energy,
                 )
                 .map_err(kernel_error("volume", step))?;
-                let e = cells_of(&s.triangle_cell, &self.cell_energy);
+                let e = cells_of(&s.triangle_cell, cell_energy);
                 report.volume += e;
                 tally.energy += e;
             }
         }
-        if let Some(c) = &mut self.coupling {
+        if let Some(c) = coupling {
             let th = Thermostat { cbs: c.cbs, fbs: c.fbs, kbt: c.kbt, dt, seed };
             for ((map, broken), centres) in c.maps.iter().zip(&mut c.broken).zip(&mut c.centres) {
                 match (t.coupling_elastic, t.coupling_dissipative) {
                     // Both from one search (bitwise the two drivers called in turn).
                     (true, true) => {
-                        let out = coupling::accumulate(&c.kernel, &th, map, x, v, &self.ids, step, broken, centres, &mut c.work, f)
+                        let out = coupling::accumulate(&c.kernel, &th, map, x, v, ids, step, broken, centres, &mut c.work, f)
                             .map_err(kernel_error("coupling", step))?;
                         report.coupling += out.elastic.tally.energy;
                         tally += out.elastic.tally;
@@ -446,18 +487,12 @@ impl MembraneForces {
                         tally += out.tally;
                     }
                     (false, true) => {
-                        tally += dissipative::accumulate(&c.kernel, &th, map, x, v, &self.ids, step, broken, centres, f)
+                        tally += dissipative::accumulate(&c.kernel, &th, map, x, v, ids, step, broken, centres, f)
                             .map_err(kernel_error("coupling friction", step))?;
                     }
                     (false, false) => {}
                 }
                 report.broken_connections += broken.iter().filter(|&&b| b).count();
-            }
-        }
-        if t.viscosity {
-            for (p, edges) in &self.viscous {
-                tally += viscosity::accumulate(p, edges, x, v, &self.ids, seed, step, dt, f)
-                    .map_err(kernel_error("membrane viscosity", step))?;
             }
         }
         Ok((tally, report))
