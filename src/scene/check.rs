@@ -45,12 +45,10 @@ pub fn term_cases(model: &Model) -> Vec<TermCase> {
     let none = MembraneTerms { coupling_reaction: t.coupling_reaction, ..MembraneTerms::none() };
     let mean_l0 = model.shape.edge_length.iter().sum::<f64>() / model.shape.edge_length.len() as f64;
     let membrane_only = |terms: MembraneTerms| {
-        let mut m = model.clone();
+        let mut m = without_fluid(model);
         m.terms = terms;
-        m.fluid = None::<Fluid>;
-        m.walls = None;
         m.load = Load::None;
-        m.initial = deformed(&membrane_state(&model.initial, model.nmembrane()), &model.fixed, model.scene.seed, mean_l0);
+        m.initial = deformed(&m.initial, &model.fixed, model.scene.seed, mean_l0);
         m
     };
     let prestressed = matches!(model.params.two().map(|p| p.cytoskeleton.repulsion), Some(Repulsion::Area { .. }));
@@ -103,6 +101,16 @@ fn deformed(state: &State, fixed: &[u32], seed: u32, mean_l0: f64) -> State {
         }
     }
     out
+}
+
+/// `model` without its fluid, walls and wall particles: the membrane alone, with its terms and
+/// loads.
+pub fn without_fluid(model: &Model) -> Model {
+    let mut m = model.clone();
+    m.fluid = None::<Fluid>;
+    m.walls = None;
+    m.initial = membrane_state(&model.initial, model.nmembrane());
+    m
 }
 
 /// The membrane particles (ids below `nmembrane`) of `state`.
@@ -167,6 +175,18 @@ pub struct TermReport {
     pub max_force: f64,
 }
 
+/// A deviation beyond round-off: the membrane atom (LAMMPS id) and the step or stage.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Divergence {
+    pub frame: u64,
+    pub atom: u64,
+    pub deviation: f64,
+}
+
+/// A position deviation above this (model lengths) is more than round-off growth over a short
+/// run; the report names where it first happens.
+pub const DIVERGENCE: f64 = 1e-10;
+
 #[derive(Debug, Clone, Serialize)]
 pub struct TrajectoryReport {
     /// What was compared: `"dynamics"` (steps) or `"minimisation"` (stage end shapes).
@@ -174,6 +194,8 @@ pub struct TrajectoryReport {
     pub steps: u64,
     /// Largest position deviation after each step (dynamics) or at the end (one entry).
     pub max_deviation: Vec<f64>,
+    /// Where the deviation first exceeds [`DIVERGENCE`] (round-off stays far below it).
+    pub first_divergence: Option<Divergence>,
     pub tolerance: f64,
 }
 
@@ -226,6 +248,9 @@ impl CheckReport {
                         }
                     }
                     s += "\n";
+                    if let Some(d) = &tr.first_divergence {
+                        s += &format!("first beyond round-off: step {}, atom {} off by {:.2e}\n", d.frame, d.atom, d.deviation);
+                    }
                 }
                 _ => s += &format!("minimisation: end shapes differ by at most {worst:.2e} (tolerance {:.0e})\n", tr.tolerance),
             }
