@@ -48,9 +48,10 @@ fn positions_and_velocities_round_trip_exactly() {
     let s = &model.initial;
     assert_eq!(atoms.len(), s.len());
     for i in 0..s.len() {
+        // Engine ids are the LAMMPS atom ids (from FIRST_ID = 1); the sections are in id order.
         let id = s.ids[i] as usize;
-        let (a, v) = (&atoms[id], &velocities[id]);
-        assert_eq!(a[0].parse::<usize>().unwrap(), id + 1);
+        let (a, v) = (&atoms[id - 1], &velocities[id - 1]);
+        assert_eq!(a[0].parse::<usize>().unwrap(), id);
         assert_eq!(a[2].parse::<u32>().unwrap(), s.types[i] + 1);
         for k in 0..3 {
             assert_eq!(a[3 + k].parse::<f64>().unwrap().to_bits(), s.x[i][k].to_bits(), "atom {id} x[{k}]");

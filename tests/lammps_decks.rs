@@ -14,6 +14,7 @@ use lammps_common::{plugin_path, relative, scratch};
 use rbc::engine::membrane::MembraneForces;
 use rbc::engine::{Settings, Simulation, State};
 use rbc::lammps::deck::{Deck, DeckOptions, AREA_COLUMN, VOLUME_COLUMN};
+use rbc::scene::model::FIRST_ID;
 use rbc::scene::{Model, Protocol, SourcedScene, BUILTIN};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -73,7 +74,7 @@ fn native_report(model: &Model) -> rbc::engine::membrane::MembraneReport {
     let n = model.nmembrane();
     let s = &model.initial;
     let mut state = State::new(s.masses.clone());
-    for i in (0..s.len()).filter(|&i| (s.ids[i] as usize) < n) {
+    for i in (0..s.len()).filter(|&i| ((s.ids[i] - FIRST_ID) as usize) < n) {
         state.push(rbc::engine::Particle { x: s.x[i], v: s.v[i], kind: s.types[i], id: s.ids[i], molecule: s.molecules[i], frozen: s.frozen[i] });
     }
     let dt = match model.protocol {
@@ -82,7 +83,7 @@ fn native_report(model: &Model) -> rbc::engine::membrane::MembraneReport {
     };
     let settings = Settings { dt, seed: model.scene.seed, ..Settings::default() };
     let mut sim = Simulation::new(state, model.sim_box, model.dpd.clone(), settings).unwrap();
-    let term = MembraneForces::new(&model.membrane, model.params.two(), model.params.one(), model.terms, 0).unwrap();
+    let term = MembraneForces::new(&model.membrane, model.params.two(), model.params.one(), model.terms, FIRST_ID).unwrap();
     let report = term.report();
     sim.add_contribution(Box::new(term)).unwrap();
     let r = report.lock().unwrap().clone();
