@@ -462,13 +462,14 @@ impl<'a> Plan<'a> {
                         add(&format!("axis_{c}"), axis[k], format!("pipette axis (into the pipette), {c}"));
                     }
                 }
+                let swollen = stages.iter().any(|s| s.volume_ratio != 1.0);
                 for (k, stage) in stages.iter().enumerate() {
+                    if swollen {
+                        add(&format!("vratio{}", k + 1), stage.volume_ratio, format!("stage {}: target V/V0", k + 1));
+                    }
                     match &model.load {
                         Load::Patches { .. } => add(&format!("F{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label)),
-                        Load::Pipette { .. } => {
-                            add(&format!("vratio{}", k + 1), stage.volume_ratio, format!("stage {}: target V/V0", k + 1));
-                            add(&format!("dP{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label));
-                        }
+                        Load::Pipette { .. } => add(&format!("dP{}", k + 1), stage.load, format!("stage {}: {}", k + 1, stage.label)),
                         Load::None => {}
                     }
                 }
@@ -913,6 +914,12 @@ impl<'a> Plan<'a> {
     }
 
     fn stage_load(&self, w: &mut String, n: usize) {
+        if let Protocol::QuasiStatic { stages, .. } = &self.model.protocol {
+            if stages.iter().any(|s| s.volume_ratio != 1.0) {
+                w.push_str("# the swelling target: fix rbc/volume redefined with the stage's V/V0\n");
+                writeln!(w, "fix             shape bilayer rbc/volume 1{} vratio ${{vratio{n}}}", self.volume_keywords()).unwrap();
+            }
+        }
         match &self.model.load {
             Load::Patches { .. } => {
                 w.push_str("# the total force on each patch, spread evenly over its atoms\n");
@@ -922,8 +929,7 @@ impl<'a> Plan<'a> {
                 w.push_str("fix_modify      pull_minus energy yes\n");
             }
             Load::Pipette { .. } => {
-                w.push_str("# the swelling target (fix rbc/volume redefined with the stage's V/V0) and the suction\n");
-                writeln!(w, "fix             shape bilayer rbc/volume 1{} vratio ${{vratio{n}}}", self.volume_keywords()).unwrap();
+                w.push_str("# the suction\n");
                 writeln!(w, "fix_modify      pipette dp ${{dP{n}}}").unwrap();
             }
             Load::None => {}
