@@ -4,6 +4,7 @@
 use super::deck::{Deck, DeckOptions};
 use super::driver::Lammps;
 use crate::scene::check::{self as plan, CheckReport, TermReport, TrajectoryReport};
+use crate::engine::minimize::StopReason;
 use crate::scene::native::{self, Event};
 use crate::scene::model::FIRST_ID;
 use crate::scene::{Model, Protocol};
@@ -108,43 +109,6 @@ pub fn compare_terms(model: &Model, plugin: &Path) -> Result<Vec<TermReport>> {
     plan::term_cases(model).iter().map(|case| term_report(case.term, &case.model, &case.model, plugin, stage)).collect()
 }
 
-/// Membrane positions (unwrapped, by id) of each frame of a LAMMPS text dump with columns
-/// `id mol type x y z ix iy iz ...`.
-fn read_dump(path: &Path, nmembrane: usize) -> Result<Vec<Vec<Vec3>>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut frames = Vec::new();
-    let mut lines = text.lines();
-    let bad = |what: &str| anyhow!("{}: malformed dump ({what})", path.display());
-    while let Some(line) = lines.next() {
-        if line != "ITEM: TIMESTEP" {
-            continue;
-        }
-        lines.next();
-        lines.next();
-        let n: usize = lines.next().and_then(|l| l.trim().parse().ok()).ok_or_else(|| bad("atom count"))?;
-        lines.next();
-        let mut lengths = [0.0; 3];
-        for l in lengths.iter_mut() {
-            let bounds: Vec<f64> = lines.next().ok_or_else(|| bad("box"))?.split_whitespace().filter_map(|w| w.parse().ok()).collect();
-            *l = bounds.get(1).zip(bounds.first()).map(|(hi, lo)| hi - lo).ok_or_else(|| bad("box bounds"))?;
-        }
-        lines.next();
-        let mut x = vec![Vec3::zeros(); nmembrane];
-        for _ in 0..n {
-            let w: Vec<f64> = lines.next().ok_or_else(|| bad("atoms"))?.split_whitespace().filter_map(|w| w.parse().ok()).collect();
-            if w.len() < 9 {
-                return Err(bad("columns"));
-            }
-            let id = w[0] as usize - 1;
-            if id < nmembrane {
-                x[id] = Vec3::new(w[3] + w[6] * lengths[0], w[4] + w[7] * lengths[1], w[5] + w[8] * lengths[2]);
-            }
-        }
-        frames.push(x);
-    }
-    Ok(frames)
-}
-
 /// The largest position deviation and the membrane id where it is.
 fn largest_deviation(a: &[Vec3], b: &[Vec3]) -> (f64, usize) {
     a.iter().zip(b).enumerate().map(|(k, (p, q))| ((p - q).norm(), k)).fold((0.0, 0), |m, d| if d.0 > m.0 { d } else { m })
@@ -168,37 +132,45 @@ pub fn compare_trajectories(lammps: &Model, native: &Model, plugin: &Path) -> Re
     let (model, native_model) = (truncated(lammps), truncated(native));
     let dynamic = matches!(model.protocol, Protocol::Dynamics { .. });
     let steps = dynamic.then_some(plan::TRAJECTORY_STEPS);
-    let scratch = Scratch::new("trajectory")?;
-    let deck = Deck::build(&model, &DeckOptions { steps, ..DeckOptions::default() })?;
-    let vars = if dynamic { vec![("dump_every", "1".to_string())] } else { Vec::new() };
-    drop(run_deck(&deck, scratch.path(), plugin, &vars)?);
-    let frames = read_dump(&scratch.path().join(format!("{}.lammpstrj", model.scene.name)), model.nmembrane())?;
-
-    let mut run = native::simulation(&native_model, 1)?;
-    let mut native_frames = Vec::new();
-    run.drive(&native_model, steps, 1, |event| {
+    // Each sample: membrane positions and, for a stage, whether its minimisation converged.
+    let keep = |samples: &mut Vec<(Vec<Vec3>, bool)>, event: Event| {
         if let Event::Sample(s) = event {
-            if dynamic || s.stage.is_some() {
-                native_frames.push(s.x.clone());
+            match &s.stage {
+                Some(o) => samples.push((s.x.clone(), o.minimize.reason == StopReason::ForceTolerance)),
+                None if dynamic => samples.push((s.x.clone(), true)),
+                None => {}
             }
         }
-    })?;
-    // The dynamic dump starts with step 0, as does the engine's first sample.
-    if frames.len() != native_frames.len() {
-        bail!("LAMMPS wrote {} frames, the engine {}", frames.len(), native_frames.len());
+    };
+    let scratch = Scratch::new("trajectory")?;
+    let mut in_lammps = Vec::new();
+    super::run::drive(&model, scratch.path(), plugin, steps, 1, |e| keep(&mut in_lammps, e))?;
+    let mut in_engine = Vec::new();
+    native::simulation(&native_model, 1)?.drive(&native_model, steps, 1, |e| keep(&mut in_engine, e))?;
+    if in_lammps.len() != in_engine.len() {
+        bail!("LAMMPS gave {} samples, the engine {}", in_lammps.len(), in_engine.len());
     }
-    let compared: Vec<(f64, usize)> =
-        frames.iter().zip(&native_frames).skip(usize::from(dynamic)).map(|(a, b)| largest_deviation(a, b)).collect();
-    let max_deviation: Vec<f64> = compared.iter().map(|d| d.0).collect();
+    // Dynamics: after every step (the first sample is the common start). Stages: judged only
+    // where both minimisations reached ftol; unconverged FIRE runs of the two codes take
+    // different paths, so their end shapes say nothing about the forces.
+    let compared: Vec<((f64, usize), bool)> = in_lammps
+        .iter()
+        .zip(&in_engine)
+        .skip(usize::from(dynamic))
+        .map(|(a, b)| (largest_deviation(&a.0, &b.0), a.1 && b.1))
+        .collect();
+    let max_deviation: Vec<f64> = compared.iter().map(|c| c.0 .0).collect();
+    let judged: Vec<bool> = compared.iter().map(|c| c.1).collect();
     let first_divergence = compared
         .iter()
         .enumerate()
-        .find(|(_, d)| d.0 > plan::DIVERGENCE)
-        .map(|(k, &(deviation, id))| plan::Divergence { frame: k as u64 + 1, atom: id as u64 + FIRST_ID as u64, deviation });
+        .find(|(_, c)| c.1 && c.0 .0 > plan::DIVERGENCE)
+        .map(|(k, &((deviation, id), _))| plan::Divergence { frame: k as u64 + 1, atom: id as u64 + FIRST_ID as u64, deviation });
     Ok(TrajectoryReport {
         kind: if dynamic { "dynamics" } else { "minimisation" }.to_string(),
         steps: steps.unwrap_or(max_deviation.len() as u64),
         max_deviation,
+        judged,
         first_divergence,
         tolerance: if dynamic { plan::TRAJECTORY_TOLERANCE } else { plan::MINIMUM_TOLERANCE },
     })

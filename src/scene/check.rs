@@ -192,8 +192,11 @@ pub struct TrajectoryReport {
     /// What was compared: `"dynamics"` (steps) or `"minimisation"` (stage end shapes).
     pub kind: String,
     pub steps: u64,
-    /// Largest position deviation after each step (dynamics) or at the end (one entry).
+    /// Largest position deviation after each step (dynamics) or at the end of each stage.
     pub max_deviation: Vec<f64>,
+    /// Whether each entry is held to the tolerance: every step of a dynamic run; a stage only
+    /// where both minimisations converged (reached ftol).
+    pub judged: Vec<bool>,
     /// Where the deviation first exceeds [`DIVERGENCE`] (round-off stays far below it).
     pub first_divergence: Option<Divergence>,
     pub tolerance: f64,
@@ -213,7 +216,9 @@ pub struct CheckReport {
 impl CheckReport {
     pub fn new(scene: &str, terms: Vec<TermReport>, trajectory: Option<TrajectoryReport>) -> CheckReport {
         let max_rel_force_error = terms.iter().map(|t| t.max_rel_force_error).fold(0.0, f64::max);
-        let trajectory_ok = trajectory.as_ref().map_or(true, |t| t.max_deviation.iter().all(|d| *d <= t.tolerance));
+        let trajectory_ok = trajectory
+            .as_ref()
+            .map_or(true, |t| t.max_deviation.iter().zip(&t.judged).all(|(d, &judged)| !judged || *d <= t.tolerance));
         CheckReport {
             scene: scene.to_string(),
             passed: max_rel_force_error <= FORCE_TOLERANCE
@@ -252,7 +257,13 @@ impl CheckReport {
                         s += &format!("first beyond round-off: step {}, atom {} off by {:.2e}\n", d.frame, d.atom, d.deviation);
                     }
                 }
-                _ => s += &format!("minimisation: end shapes differ by at most {worst:.2e} (tolerance {:.0e})\n", tr.tolerance),
+                _ => {
+                    s += &format!("minimisation, first {} stages (tolerance {:.0e} where both converged):\n", tr.max_deviation.len(), tr.tolerance);
+                    for (k, (d, judged)) in tr.max_deviation.iter().zip(&tr.judged).enumerate() {
+                        let verdict = if *judged { "both reached ftol" } else { "not judged: a minimisation stopped at maxiter, so the two FIRE paths differ" };
+                        s += &format!("  stage {}: end shapes differ by {d:.2e} ({verdict})\n", k + 1);
+                    }
+                }
             }
         }
         s += if self.passed { "PASSED\n" } else { "FAILED\n" };
