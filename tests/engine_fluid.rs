@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::block_mean;
+use common::{assert_dpd_water_structure, block_mean, radial_distribution};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use rbc::engine::forces::{DpdForces, PairInput};
 use rbc::engine::neighbor::NeighborList;
@@ -397,24 +397,6 @@ fn temperature_series(side: f64, dt: f64, integrator: Integrator, equilibrate: u
     (series, se)
 }
 
-/// g(r) by brute force over all pairs (minimum image; the box is longer than twice the
-/// largest r binned), normalised by the ideal-gas count.
-fn radial_distribution(state: &State, sim_box: &SimBox, r_max: f64, bins: usize, g: &mut [f64]) {
-    let n = state.len();
-    let dr = r_max / bins as f64;
-    let density = n as f64 / sim_box.volume();
-    for i in 0..n {
-        for j in i + 1..n {
-            let r = sim_box.minimum_image(&(state.x[j] - state.x[i])).norm();
-            if r < r_max {
-                let b = (r / dr) as usize;
-                let shell = 4.0 / 3.0 * std::f64::consts::PI * (((b + 1) as f64 * dr).powi(3) - (b as f64 * dr).powi(3));
-                g[b] += 2.0 / (n as f64 * density * shell);
-            }
-        }
-    }
-}
-
 struct FluidStatistics {
     r: Vec<f64>,
     g: Vec<f64>,
@@ -485,7 +467,6 @@ fn long_fluid_temperature() {
 
 fn check_structure_and_pressure(stats: FluidStatistics) {
     let (p, se) = stats.pressure;
-    let peak = (0..stats.g.len()).max_by(|&a, &b| stats.g[a].total_cmp(&stats.g[b])).unwrap();
     let tail: Vec<f64> = stats.r.iter().zip(&stats.g).filter(|(r, _)| **r > 1.5).map(|(_, g)| *g).collect();
     let tail_mean = tail.iter().sum::<f64>() / tail.len() as f64;
     let p_virial = virial_pressure(&stats, 3.0);
@@ -493,15 +474,12 @@ fn check_structure_and_pressure(stats: FluidStatistics) {
     for (r, g) in stats.r.iter().zip(&stats.g) {
         eprintln!("  {r:.3} {g:.4}");
     }
+    let (r_peak, g_peak) = assert_dpd_water_structure(&stats.r, &stats.g, "engine");
     eprintln!(
-        "p = {p:.4} ± {se:.4}, virial route {p_virial:.4}, T = {:.4}, peak g({:.3}) = {:.4}, g(r > 1.5) = {tail_mean:.4}",
-        stats.temperature, stats.r[peak], stats.g[peak]
+        "p = {p:.4} ± {se:.4}, virial route {p_virial:.4}, T = {:.4}, peak g({r_peak:.3}) = {g_peak:.4}, g(r > 1.5) = {tail_mean:.4}",
+        stats.temperature
     );
     assert!(se < 0.05, "pressure error {se} too large for the test");
-    assert!(stats.r[peak] > 0.7 && stats.r[peak] < 1.0, "first peak at r = {}", stats.r[peak]);
-    assert!(stats.g[peak] > 1.02 && stats.g[peak] < 1.3, "first peak height {}", stats.g[peak]);
-    let g_overlap = stats.g[(0.375 / (stats.r[1] - stats.r[0])) as usize];
-    assert!(g_overlap > 0.1 && g_overlap < 0.6, "soft core: particles overlap, g(0.375) = {g_overlap}");
     assert!(tail.iter().all(|g| (g - 1.0).abs() < 0.03), "g(r > 1.5) must be 1: {tail:?}");
     assert!((p - p_virial).abs() < 0.005 * p + 3.0 * se, "tallied p = {p} ± {se}, virial route {p_virial}");
     assert!((p - 23.59).abs() < 0.01 * 23.59 + 3.0 * se, "p = {p} ± {se}, Liyana-Arachchi EOS 23.59");

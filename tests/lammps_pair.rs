@@ -8,8 +8,10 @@
 //! These tests fail, never skip, when LAMMPS or the plugin is missing.
 #![cfg(feature = "lammps")]
 
+mod common;
 mod lammps_common;
 
+use common::{assert_dpd_water_structure, radial_distribution};
 use lammps_common::{assert_virial, read_dump, relative, lammps, max_relative, mpirun_lmp, printed, run, scratch};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -510,4 +512,155 @@ fn timing_against_pair_dpd() {
         let seconds = start.elapsed().as_secs_f64();
         eprintln!("{}: {:.2} M particle-steps/s", pair.lines().next().unwrap(), 24000.0 * 500.0 / seconds / 1e6);
     }
+}
+
+/// g(r) of the thermostat fluid (ρ = 3, a = 25, γ = 4.5, rc = 1, kBT = 1, Δt = 0.01, velocity
+/// Verlet): `RDF_BINS` bins of [0, `RDF_RANGE`), sampled every `RDF_EVERY` steps after 500
+/// steps of equilibration, `RDF_BLOCK` steps a block.
+const RDF_RANGE: f64 = 2.0;
+const RDF_BINS: usize = 40;
+const RDF_EVERY: usize = 20;
+const RDF_BLOCK: usize = 200;
+const RDF_SIDE: f64 = 10.0;
+
+/// Block averages of g(r) (`[block][bin]`) of `pair_style dpd` with conservative strength `a`
+/// on 3000 particles at ρ = 3: `compute rdf` averaged by `fix ave/time` into a file, read back.
+/// LAMMPS divides by `N (N − 1)` where the engine's `radial_distribution` divides by `N²`; the
+/// blocks are returned in the engine's convention.
+fn lammps_rdf_blocks(name: &str, a: f64, nblocks: usize) -> Vec<Vec<f64>> {
+    let n = (3.0 * RDF_SIDE.powi(3)).round() as usize;
+    let file = scratch(SUITE, "rdf").join(format!("{name}.txt"));
+    let mut lmp = lammps(STYLES);
+    run(
+        &mut lmp,
+        &format!(
+            "units lj\natom_style atomic\nboundary p p p\ncomm_modify vel yes cutoff {comm}\n\
+             region box block 0 {RDF_SIDE} 0 {RDF_SIDE} 0 {RDF_SIDE}\ncreate_box 1 box\n\
+             create_atoms 1 random {n} 8113 box\nmass 1 1.0\nvelocity all create 1.0 5521 loop geom\n\
+             pair_style dpd 1.0 1.0 777\npair_coeff 1 1 {a} 4.5\n\
+             neighbor 0.3 bin\nneigh_modify every 1 delay 0 check yes\ntimestep {DT}\n\
+             fix nve all nve\nthermo 0\nrun 500\nreset_timestep 0\n\
+             compute rdf all rdf {RDF_BINS} cutoff {RDF_RANGE}\n\
+             fix g all ave/time {RDF_EVERY} {repeat} {RDF_BLOCK} c_rdf[*] mode vector file {file}\n\
+             run {total}\n",
+            comm = RDF_RANGE + 0.5,
+            repeat = RDF_BLOCK / RDF_EVERY,
+            file = file.display(),
+            total = nblocks * RDF_BLOCK
+        ),
+    );
+    drop(lmp);
+    // Per block: a line `step rows`, then one line `row r g(r) coordination` per bin.
+    let text = std::fs::read_to_string(&file).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+        .collect();
+    let to_engine = (n as f64 - 1.0) / n as f64;
+    let blocks: Vec<Vec<f64>> =
+        rows.chunks(RDF_BINS + 1).map(|b| b[1..].iter().map(|row| row[2] * to_engine).collect()).collect();
+    assert!(blocks.len() == nblocks && blocks.iter().all(|b| b.len() == RDF_BINS), "{}", file.display());
+    let r_first = rows[1][1];
+    assert!((r_first - 0.5 * RDF_RANGE / RDF_BINS as f64).abs() < 1e-9, "LAMMPS bin centres start at {r_first}");
+    blocks
+}
+
+/// The same in the native engine (its own random start and noise), sampled with
+/// `common::radial_distribution`.
+fn engine_rdf_blocks(nblocks: usize) -> Vec<Vec<f64>> {
+    let sim_box = SimBox::cube(RDF_SIDE).unwrap();
+    let n = (3.0 * sim_box.volume()).round() as usize;
+    let state = State::random_fluid(&sim_box, n, 0, vec![1.0], 1.0, 31).unwrap();
+    let water = Dpd::new(1.0, 1, &[(0, 0, DpdCoeffs { a: 25.0, gamma: 4.5, rc: 1.0, s: 1.0 })]).unwrap();
+    let settings = Settings { dt: DT, seed: 31, skin: 0.3, integrator: Integrator::VelocityVerlet, threads: 2 };
+    let mut sim = Simulation::new(state, sim_box, water, settings).unwrap();
+    sim.run(500, 0, |_, _| {}).unwrap();
+    let per_block = RDF_BLOCK / RDF_EVERY;
+    let (mut blocks, mut g, mut samples) = (Vec::new(), vec![0.0; RDF_BINS], 0);
+    sim.proceed((nblocks * RDF_BLOCK) as u64, RDF_EVERY as u64, |_, state| {
+        radial_distribution(state, &sim_box, RDF_RANGE, RDF_BINS, &mut g);
+        samples += 1;
+        if samples == per_block {
+            blocks.push(g.iter().map(|g| g / per_block as f64).collect());
+            g.iter_mut().for_each(|g| *g = 0.0);
+            samples = 0;
+        }
+    })
+    .unwrap();
+    blocks
+}
+
+/// Per bin: the mean of the blocks and its standard error.
+fn bin_statistics(blocks: &[Vec<f64>]) -> Vec<(f64, f64)> {
+    (0..RDF_BINS).map(|b| mean_and_error(&blocks.iter().map(|g| g[b]).collect::<Vec<_>>())).collect()
+}
+
+/// Per bin, `(g_1 − g_2) / sqrt(σ_1² + σ_2²)` from the block standard errors of the two.
+fn normalised_differences(one: &[(f64, f64)], two: &[(f64, f64)]) -> Vec<f64> {
+    one.iter()
+        .zip(two)
+        .map(|(&(g1, s1), &(g2, s2))| {
+            let joint = (s1 * s1 + s2 * s2).sqrt();
+            assert!(joint > 0.0, "a bin without fluctuations: too few samples");
+            (g1 - g2) / joint
+        })
+        .collect()
+}
+
+/// g(r) of the native engine's water equals that of LAMMPS's own `pair_style dpd` on the same
+/// system (3000 particles, 2-time-unit blocks, independent starts and noise): every bin of 0.05
+/// on [0, 2) within 4 joint block standard errors, and the RMS of the 40 normalised differences
+/// below 1.5 (≈ 1 for equal distributions). Both have the structure of standard DPD water
+/// (`common::assert_dpd_water_structure`) and tend to 1 beyond the cutoff: the damped
+/// oscillation left beyond r = 1.5 stays within 2 % of 1 and averages to 1 within 1 %.
+/// Returns the engine's statistics, for a further comparison.
+fn compare_rdf_with_pair_dpd(nblocks: usize) -> Vec<(f64, f64)> {
+    let ours = bin_statistics(&engine_rdf_blocks(nblocks));
+    let theirs = bin_statistics(&lammps_rdf_blocks("a25", 25.0, nblocks));
+    let r: Vec<f64> = (0..RDF_BINS).map(|b| (b as f64 + 0.5) * RDF_RANGE / RDF_BINS as f64).collect();
+    let z = normalised_differences(&ours, &theirs);
+    eprintln!("{nblocks} blocks\n   r    engine g(r)       pair_style dpd g(r)     z");
+    for b in 0..RDF_BINS {
+        eprintln!("{:.3}  {:.4} ± {:.4}  {:.4} ± {:.4}  {:+.2}", r[b], ours[b].0, ours[b].1, theirs[b].0, theirs[b].1, z[b]);
+    }
+    let (worst, rms) = (max_abs(&z), rms(&z));
+    eprintln!("max |z| = {worst:.2}, RMS z = {rms:.2}");
+    for (what, stats) in [("engine", &ours), ("pair_style dpd", &theirs)] {
+        let g: Vec<f64> = stats.iter().map(|s| s.0).collect();
+        let (r_peak, g_peak) = assert_dpd_water_structure(&r, &g, what);
+        let tail: Vec<f64> = r.iter().zip(&g).filter(|(r, _)| **r > 1.5).map(|(_, g)| *g - 1.0).collect();
+        let tail_mean = tail.iter().sum::<f64>() / tail.len() as f64;
+        eprintln!("{what}: first peak g({r_peak:.3}) = {g_peak:.4}, g(r > 1.5) − 1: mean {tail_mean:+.4}, largest {:.4}", max_abs(&tail));
+        assert!(tail_mean.abs() < 0.01 && max_abs(&tail) < 0.02, "{what}: g(r > 1.5) does not tend to 1: {tail:?}");
+    }
+    assert!(worst <= 4.0, "a bin differs by {worst:.2} joint standard errors");
+    assert!(rms < 1.5, "RMS of the normalised differences {rms:.2}");
+    ours
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|x| x * x).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// 20 blocks (40 time units) each, and LAMMPS with a = 15 instead of 25 (5 blocks) must fail the
+/// same comparison, so that the criterion is sharp enough to see a wrong conservative force.
+#[test]
+fn radial_distribution_matches_pair_dpd() {
+    let ours = compare_rdf_with_pair_dpd(20);
+    let soft = normalised_differences(&ours, &bin_statistics(&lammps_rdf_blocks("a15", 15.0, 5)));
+    eprintln!("against a = 15: max |z| = {:.1}, RMS z = {:.1}", max_abs(&soft), rms(&soft));
+    assert!(max_abs(&soft) > 4.0 && rms(&soft) > 1.5, "a = 15 against a = 25 must fail the comparison");
+}
+
+/// The same over 100 blocks (200 time units each), errors √5 smaller:
+/// `bash scripts/test.sh --test lammps_pair -- --ignored --nocapture long_radial`.
+#[test]
+#[ignore = "long validation, run by hand"]
+fn long_radial_distribution_matches_pair_dpd() {
+    compare_rdf_with_pair_dpd(100);
 }

@@ -1,10 +1,12 @@
 //! Shared test support: deformed cell meshes, force checks against finite differences of the
 //! energy, conservation checks, and a small velocity-Verlet loop with block-averaged
-//! statistics for equipartition tests. Each integration test includes it with `mod common;`
+//! statistics for equipartition tests, and the radial distribution function of a fluid with the
+//! checks of standard DPD water's structure. Each integration test includes it with `mod common;`
 //! and uses only what it needs.
 #![allow(dead_code)]
 
 use rand::{rngs::StdRng, Rng, SeedableRng};
+use rbc::engine::{SimBox, State};
 use rbc::mesh::{generate, Mesh, Topology};
 use rbc::Vec3;
 
@@ -129,4 +131,37 @@ pub fn block_mean(samples: &[f64], blocks: usize) -> (f64, f64) {
     let mean = means.iter().sum::<f64>() / blocks as f64;
     let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
     (mean, (var / blocks as f64).sqrt())
+}
+
+/// Adds one sample of g(r) on `bins` bins of [0, `r_max`) to `g`: brute force over all pairs
+/// (minimum image; the box must be longer than twice `r_max`), each bin's pair count divided by
+/// the ideal-gas count `N ρ V_shell / 2`.
+pub fn radial_distribution(state: &State, sim_box: &SimBox, r_max: f64, bins: usize, g: &mut [f64]) {
+    let n = state.len();
+    let dr = r_max / bins as f64;
+    let density = n as f64 / sim_box.volume();
+    for i in 0..n {
+        for j in i + 1..n {
+            let r2 = sim_box.minimum_image(&(state.x[j] - state.x[i])).norm_squared();
+            if r2 < r_max * r_max {
+                let r = r2.sqrt();
+                let b = (r / dr) as usize;
+                let shell = 4.0 / 3.0 * std::f64::consts::PI * (((b + 1) as f64 * dr).powi(3) - (b as f64 * dr).powi(3));
+                g[b] += 2.0 / (n as f64 * density * shell);
+            }
+        }
+    }
+}
+
+/// The structure of standard DPD water (a = 25, ρ = 3, kBT = 1; Groot & Warren, J. Chem. Phys.
+/// 107, 4423 (1997), Fig. 4): one broad first peak inside the cutoff (near r ≈ 0.85, height
+/// ≈ 1.1–1.2) and a soft core through which particles overlap. `r` are the bin centres, from
+/// 0 in equal steps. Returns the peak's position and height.
+pub fn assert_dpd_water_structure(r: &[f64], g: &[f64], what: &str) -> (f64, f64) {
+    let peak = (0..g.len()).max_by(|&a, &b| g[a].total_cmp(&g[b])).unwrap();
+    assert!(r[peak] > 0.7 && r[peak] < 1.0, "{what}: first peak at r = {}", r[peak]);
+    assert!(g[peak] > 1.02 && g[peak] < 1.3, "{what}: first peak height {}", g[peak]);
+    let g_overlap = g[(0.375 / (r[1] - r[0])) as usize];
+    assert!(g_overlap > 0.1 && g_overlap < 0.6, "{what}: soft core: particles overlap, g(0.375) = {g_overlap}");
+    (r[peak], g[peak])
 }
