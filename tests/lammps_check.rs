@@ -86,3 +86,31 @@ fn a_lammps_run_samples_what_the_native_run_samples() {
         assert!((el - en).abs() <= 1e-10 * en.abs(), "step {step}: membrane energy {el} vs {en}");
     }
 }
+
+/// The engine's minimiser is LAMMPS's FIRE 2.0 step for step: 40 iterations of the 25 pN
+/// stretching stage from the same start end at the same shape to round-off in both codes.
+#[test]
+fn the_native_minimiser_follows_lammps_fire_step_for_step() {
+    let plugin = plugin_path();
+    let mut model = model("stretching");
+    if let rbc::scene::Protocol::QuasiStatic { stages, .. } = &mut model.protocol {
+        stages.drain(..1);
+        stages.truncate(1);
+    }
+    let dir = scratch("lammps_check", "fire");
+    let end = |samples: &mut Vec<Vec<rbc::Vec3>>, e: Event| {
+        if let Event::Sample(s) = e {
+            if s.stage.is_some() {
+                samples.push(s.x.clone());
+            }
+        }
+    };
+    let (mut lammps, mut engine) = (Vec::new(), Vec::new());
+    rbc::lammps::run::drive(&model, &dir, &plugin, Some(40), 1, |e| end(&mut lammps, e)).unwrap();
+    native::simulation(&model, 1).unwrap().drive(&model, Some(40), 1, |e| end(&mut engine, e)).unwrap();
+    let start = &model.membrane.positions;
+    let moved = lammps[0].iter().zip(start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    let dx = lammps[0].iter().zip(&engine[0]).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    assert!(moved > 1e-4, "the stage did not move the cell ({moved})");
+    assert!(dx < 1e-12, "after 40 FIRE iterations LAMMPS and the engine differ by {dx} (moved {moved})");
+}

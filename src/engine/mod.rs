@@ -15,6 +15,7 @@
 //! - [`walls`]: planar walls (bounce-back, frozen layers, sliding) and body forces.
 //! - [`flow`]: velocity and density profiles, fits, the reverse-Poiseuille viscosity.
 //! - [`minimize`]: FIRE energy minimisation and overdamped relaxation for quasi-static scenes.
+//! - [`fire2`]: FIRE 2.0 step for step as LAMMPS's `min_style fire` runs it (the scenes' minimiser).
 //! - [`loads`]: the micropipette and optical-tweezers loads of those scenes.
 
 pub mod boxes;
@@ -28,6 +29,7 @@ pub mod membrane;
 pub mod fill;
 pub mod bounce;
 pub mod walls;
+pub mod fire2;
 pub mod minimize;
 pub mod loads;
 

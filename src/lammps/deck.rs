@@ -670,7 +670,11 @@ impl<'a> Plan<'a> {
         w.push_str("neigh_modify    delay 0 every 1 check yes\n");
         w.push_str(match model.protocol {
             Protocol::Dynamics { .. } => "timestep        ${dt}\n",
-            Protocol::QuasiStatic { .. } => "timestep        ${min_dt}                   # FIRE's initial step\n",
+            Protocol::QuasiStatic { .. } => {
+                "timestep        ${min_dt}                   # FIRE's initial step\n\
+                 # atoms kept in id order, so FIRE's sums run in the order of the native engine's\n\
+                 atom_modify     sort 0 0.0\n"
+            }
         });
         w.push_str("# reference (stress-free) positions: every l0, A0 and V0 comes from them\n");
         w.push_str("fix             rbc_xref all property/atom d2_rbc_xref 3 ghost yes\n");

@@ -23,7 +23,8 @@ use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
-use crate::engine::minimize::{minimize, Fire, MinimizeReport, StopCriteria};
+use crate::engine::fire2::{minimize_fire2, Fire2};
+use crate::engine::minimize::{MinimizeReport, StopCriteria};
 use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
 use crate::kernels::pipette::{Contact, Pipette};
@@ -238,10 +239,10 @@ impl NativeRun {
             Protocol::QuasiStatic { stages, minimize: spec } => {
                 let max_iterations = steps.unwrap_or(spec.maxiter);
                 let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations };
-                let fire = Fire::standard(FIRE_DT0);
+                let fire = Fire2::lammps();
                 for (index, stage) in stages.iter().enumerate() {
                     self.set_stage(stage)?;
-                    let minimized = minimize(&mut self.sim, &fire, &stop, |it| {
+                    let minimized = minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, |it| {
                         if it.iteration % 50 == 0 {
                             on(Event::Progress(Progress::Iteration {
                                 stage: index,
