@@ -1,6 +1,7 @@
 /* fix rbc/coupling (see fix_rbc_coupling.h). */
 
 #include "fix_rbc_coupling.h"
+#include "rbc_triangles.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -141,33 +142,12 @@ void FixRBCCoupling::init()
   stale = true;
 }
 
-/* Every rank gets all bilayer triangles (the angles of angle_type, each once: from the atom that
-   stores it as its central atom, which holds it with newton_bond on or off). */
+/* Every rank gets all bilayer triangles (rbc_triangles.h) and rebuilds its mesh from them. */
 
 void FixRBCCoupling::gather_triangles()
 {
-  std::vector<tagint> mine;
-  for (int i = 0; i < atom->nlocal; i++)
-    for (int m = 0; m < atom->num_angle[i]; m++)
-      if (atom->angle_type[i][m] == angle_type && atom->angle_atom2[i][m] == atom->tag[i]) {
-        mine.push_back(atom->angle_atom1[i][m]);
-        mine.push_back(atom->angle_atom2[i][m]);
-        mine.push_back(atom->angle_atom3[i][m]);
-      }
-  const int n = static_cast<int>(mine.size());
-  std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-  bigint total = 0;
-  for (int p = 0; p < comm->nprocs; p++) {
-    displs[p] = static_cast<int>(total);
-    total += counts[p];
-  }
-  if (total == 0)
-    error->all(FLERR, "Fix rbc/coupling: no angles of type {}, so no bilayer triangles", angle_type);
-  if (total > MAXSMALLINT) error->all(FLERR, "Fix rbc/coupling: too many bilayer triangles");
-  std::vector<tagint> all(total);
-  MPI_Allgatherv(mine.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
-                 MPI_LMP_TAGINT, world);
+  const std::vector<tagint> all = rbc_gather_triangles(lmp, angle_type, "rbc/coupling");
+  const bigint total = static_cast<bigint>(all.size());
 
   rbc_coupling_destroy(site);
   char message[MESSAGE_CAPACITY];

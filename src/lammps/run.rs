@@ -64,10 +64,12 @@ impl Sampler<'_> {
         let (mut twice_ke, mut mobile) = (0.0, 0usize);
         let mut membrane_x = vec![Vec3::zeros(); n];
         for (k, slot) in membrane_x.iter_mut().enumerate() {
-            let image = image_of(images[k]);
-            *slot = x[k] + Vec3::new(image[0] as f64 * lengths.x, image[1] as f64 * lengths.y, image[2] as f64 * lengths.z);
-            if !model.fixed.contains(&(k as u32)) {
-                twice_ke += crate::scene::model::MASS * v[k].norm_squared();
+            // Gathered arrays are in atom-id order from atom 1; membrane id k is atom k + FIRST_ID.
+            let i = k + FIRST_ID as usize - 1;
+            let image = image_of(images[i]);
+            *slot = x[i] + Vec3::new(image[0] as f64 * lengths.x, image[1] as f64 * lengths.y, image[2] as f64 * lengths.z);
+            if model.fixed.binary_search(&(k as u32)).is_err() {
+                twice_ke += crate::scene::model::MASS * v[i].norm_squared();
                 mobile += 1;
             }
         }
@@ -99,7 +101,6 @@ impl Sampler<'_> {
             pressure_tensor: [f64::NAN; 6],
             momentum: Vec3::from_element(f64::NAN),
         };
-        debug_assert_eq!(FIRST_ID, 1, "gathered arrays are ordered by atom id from 1");
         Ok(Snapshot {
             thermo,
             membrane_temperature: if mobile > 0 { twice_ke / (3.0 * mobile as f64) } else { 0.0 },

@@ -96,7 +96,7 @@ fn deformed(state: &State, fixed: &[u32], seed: u32, mean_l0: f64) -> State {
     let scale = DEFORMATION * mean_l0;
     for i in 0..out.len() {
         let displacement = Vec3::from_fn(|_, _| rng.gen_range(-scale..scale));
-        if !fixed.contains(&(out.ids[i] - crate::scene::model::FIRST_ID)) {
+        if fixed.binary_search(&(out.ids[i] - crate::scene::model::FIRST_ID)).is_err() {
             out.x[i] += displacement;
         }
     }

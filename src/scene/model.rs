@@ -156,7 +156,7 @@ pub struct Model {
     pub walls: Option<Walls>,
     /// The pair table of the engine and of `pair_style rbc/dpd` (all pairs inert without fluid).
     pub dpd: Dpd,
-    /// Membrane ids held fixed (adhesion, attachment).
+    /// Membrane ids held fixed (adhesion, attachment), sorted and distinct (looked up by binary search).
     pub fixed: Vec<u32>,
     pub load: Load,
     pub protocol: Protocol,
@@ -360,7 +360,7 @@ impl Model {
         let mut velocities: Vec<Vec3> = (0..nmembrane)
             .map(|_| if dynamic { Vec3::from_fn(|_, _| thermal.sample(&mut rng)) } else { Vec3::zeros() })
             .collect();
-        let mobile: Vec<usize> = (0..nmembrane).filter(|k| !fixed.contains(&(*k as u32))).collect();
+        let mobile: Vec<usize> = (0..nmembrane).filter(|k| fixed.binary_search(&(*k as u32)).is_err()).collect();
         if dynamic && !mobile.is_empty() {
             let mean = mobile.iter().map(|&k| velocities[k]).sum::<Vec3>() / mobile.len() as f64;
             mobile.iter().for_each(|&k| velocities[k] -= mean);
@@ -370,7 +370,7 @@ impl Model {
                 Role::Cytoskeleton => types::CYTOSKELETON,
                 Role::Bilayer | Role::Combined => types::BILAYER,
             };
-            let frozen = fixed.contains(&(k as u32));
+            let frozen = fixed.binary_search(&(k as u32)).is_ok();
             let v = if frozen { Vec3::zeros() } else { velocities[k] };
             initial.push(Particle { x, v, kind, id: k as u32 + FIRST_ID, molecule: 1, frozen });
         }
@@ -531,6 +531,7 @@ fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, p
         ids.extend(vertices.iter().map(|&k| (k + nv) as u32));
     }
     ids.sort_unstable();
+    ids.dedup();
     ids
 }
 
