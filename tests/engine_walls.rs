@@ -4,7 +4,7 @@
 //! viscosity (profile a parabola, two estimates of η that agree).
 
 use rbc::engine::flow::{polyfit, Profile, ReversePoiseuille};
-use rbc::engine::walls::{freeze_wall_layers, BodyForce, Channel, Slab, Wall, WallBounceBack};
+use rbc::engine::walls::{freeze_wall_layers, BodyForce, Channel, Slab, Wall, WallBounceBack, WallLayers};
 use rbc::engine::{Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
 use rbc::Vec3;
@@ -39,10 +39,12 @@ fn bad_walls_and_forces_are_rejected() {
 
     let ch = Channel::new(&b, 2, wall(1.0, 0.0), wall(7.5, 0.0)).unwrap();
     let mut s = State::random_fluid(&b, 100, 0, vec![1.0], 1.0, 1).unwrap();
-    let e = freeze_wall_layers(&mut s, &b, &ch, 0.8, 1.0).unwrap_err().to_string();
-    assert!(e.contains("thickness 0.8 must be at least the cutoff rc = 1"), "{e}");
-    let e = freeze_wall_layers(&mut s, &b, &ch, 1.0, 1.0).unwrap_err().to_string();
-    assert!(e.contains("only 0.5 between the upper wall"), "{e}");
+    let layers = |thickness, density, kind| WallLayers { thickness, rc: 1.0, density, kind, seed: 1 };
+    let mut e = |l: WallLayers| freeze_wall_layers(&mut s, &b, &ch, &l).unwrap_err().to_string();
+    assert!(e(layers(0.8, 3.0, 0)).contains("thickness 0.8 must be at least the cutoff rc = 1"));
+    assert!(e(layers(1.0, 3.0, 0)).contains("only 0.5 between the upper wall"));
+    assert!(e(layers(1.0, 0.0, 0)).contains("density 0 must be positive"));
+    assert!(e(layers(1.0, 3.0, 1)).contains("type 1 has no mass"));
 
     assert!(BodyForce::new(Vec3::new(f64::INFINITY, 0.0, 0.0), vec![0], None).is_err());
     assert!(BodyForce::new(Vec3::x(), vec![], None).unwrap_err().to_string().contains("no particle type"));
@@ -118,17 +120,20 @@ fn body_force_pushes_only_the_chosen_types_inside_its_slab() {
 /// no mobile particle outside the walls after any step.
 #[test]
 fn couette_flow_is_linear_with_no_slip_and_a_flat_density() {
-    couette(5.0, 1000, 2000, 9)
+    couette(5.0, 1000, 2000, 9, 0.10)
 }
 
-/// Same, bigger and longer: `cargo test --release --test engine_walls -- --ignored --nocapture long_couette`.
+/// Same, bigger and longer, and the density flat within 3 % (a wall layer only as dense as
+/// one random sample of the fluid left the bin at the upper wall 9.8 % low here):
+/// `cargo test --release --test engine_walls -- --ignored --nocapture long_couette`.
 #[test]
 #[ignore]
 fn long_couette() {
-    couette(8.0, 3000, 20_000, 21)
+    couette(8.0, 3000, 20_000, 21, 0.03)
 }
 
-fn couette(side: f64, equilibration: u64, steps: u64, seed: u64) {
+/// `flat`: the largest relative deviation of a bin's density from the mean.
+fn couette(side: f64, equilibration: u64, steps: u64, seed: u64, flat: f64) {
     let (lo, hi, u, layer) = (1.5, 7.5, 1.0, 1.0);
     let periodic = SimBox::new(Vec3::zeros(), Vec3::new(side, side, hi + lo), [true; 3]).unwrap();
     let n = (3.0 * periodic.volume()).round() as usize;
@@ -141,8 +146,10 @@ fn couette(side: f64, equilibration: u64, steps: u64, seed: u64) {
 
     let b = closed_z(side, side, hi + lo);
     let ch = Channel::new(&b, 2, wall(lo, -u), wall(hi, u)).unwrap();
-    let frozen = freeze_wall_layers(&mut state, &b, &ch, layer, 1.0).unwrap();
-    assert!(frozen > 0);
+    let layers = WallLayers { thickness: layer, rc: 1.0, density: 3.0, kind: 0, seed };
+    let frozen = freeze_wall_layers(&mut state, &b, &ch, &layers).unwrap();
+    // Both layers at exactly the fluid's density: 1.5 deep, 15 slabs of rc/10 each.
+    assert_eq!(frozen, 2 * 15 * (3.0 * side * side * 0.1f64).round() as usize);
     let shear = 2.0 * u / (hi - lo);
     for i in 0..state.len() {
         if !state.frozen[i] {
@@ -194,7 +201,7 @@ fn couette(side: f64, equilibration: u64, steps: u64, seed: u64) {
     assert!((v_lo + u).abs() < 3.0 * v_lo_err + 0.03 * u, "slip at the lower wall: {v_lo} ± {v_lo_err} vs {}", -u);
     assert!((v_hi - u).abs() < 3.0 * v_hi_err + 0.03 * u, "slip at the upper wall: {v_hi} ± {v_hi_err} vs {u}");
     for (z, r) in profile.centers().iter().zip(&density) {
-        assert!((r / mean_density - 1.0).abs() < 0.1, "density {r} at z = {z}, mean {mean_density}");
+        assert!((r / mean_density - 1.0).abs() < flat, "density {r} at z = {z}, mean {mean_density}");
     }
 }
 

@@ -129,6 +129,22 @@ impl State {
         Ok(())
     }
 
+    /// Keeps the particles with `keep[index]` and drops the others, preserving the order.
+    pub fn retain(&mut self, keep: &[bool]) {
+        fn filter<T>(a: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            a.retain(|_| *k.next().unwrap_or(&true));
+        }
+        filter(&mut self.x, keep);
+        filter(&mut self.v, keep);
+        filter(&mut self.f, keep);
+        filter(&mut self.types, keep);
+        filter(&mut self.ids, keep);
+        filter(&mut self.molecules, keep);
+        filter(&mut self.frozen, keep);
+        filter(&mut self.images, keep);
+    }
+
     /// Reorders every per-particle array so that new index `k` holds the particle that was at
     /// `order[k]` (a permutation).
     pub fn permute(&mut self, order: &[u32]) {

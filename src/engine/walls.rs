@@ -10,17 +10,18 @@
 //!   back inside. Reversing the tangential part too (not only the normal part, as a specular
 //!   wall would) is what gives no slip. The rule is [`crate::kernels::bounce::wall_bounce`],
 //!   shared with `fix rbc/wall` ([`crate::lammps::fix_wall`]).
-//! - frozen wall particles ([`freeze_wall_layers`]): DPD particles of an equilibrated fluid
-//!   beyond each wall, at least `rc` deep, frozen with the wall's velocity. The fluid near a
-//!   wall then feels the same conservative push from both sides (so its density stays flat)
-//!   and the wall's friction. Frozen particles do not drift in the integrator; the boundary
+//! - frozen wall particles ([`freeze_wall_layers`]): DPD particles of the fluid beyond each
+//!   wall, at least `rc` deep, frozen with the wall's velocity and set to exactly the fluid's
+//!   density. The fluid near a wall then feels the same conservative push from both sides (so
+//!   its density stays flat) and the wall's friction. Frozen particles do not drift in the integrator; the boundary
 //!   moves those beyond a moving wall with it.
 //! - [`BodyForce`], a [`Contribution`]: a constant force on chosen types, optionally only in
 //!   a slab, for pressure-driven flow and the reverse-Poiseuille viscosity measurement.
 
 use super::boxes::SimBox;
 use super::simulation::{Boundary, Contribution, ForceContext};
-use super::state::State;
+use super::state::{Particle, State};
+use rand::{rngs::StdRng, Rng, SeedableRng};
 use super::EngineError;
 use crate::geom::Vec3;
 pub use crate::kernels::bounce::Wall;
@@ -100,36 +101,107 @@ impl Channel {
     }
 }
 
-/// Freezes every particle beyond a wall of `channel` (the wall layers) and gives it that wall's
-/// velocity; the particles between the walls are left as they are. Meant for an equilibrated
-/// fluid filling the box, so that the layers have the fluid's density and structure. Checks
-/// that each layer, from the wall to the box face, is at least `thickness ≥ rc` deep, so that
-/// no fluid particle within `rc` of a wall misses wall particles. Returns the number frozen.
-pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel, thickness: f64, rc: f64) -> Result<usize, EngineError> {
+/// How the frozen layers beyond the walls are made ([`freeze_wall_layers`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallLayers {
+    /// Least depth of each layer, from the wall to the box face; at least `rc`.
+    pub thickness: f64,
+    /// The largest DPD cutoff: fluid within `rc` of a wall must see a full layer.
+    pub rc: f64,
+    /// Number density the layers are set to (the fluid's).
+    pub density: f64,
+    /// Particle type of the wall particles.
+    pub kind: u32,
+    /// Seed of the particles added to or dropped from a layer.
+    pub seed: u64,
+}
+
+/// Turns everything beyond each wall of `channel` into its frozen wall layer: every particle
+/// there is frozen, given the wall's velocity and the type `layers.kind`; the particles
+/// between the walls are left as they are. Meant for a fluid filling the box (equilibrated or
+/// not), so that the layers carry the fluid's structure.
+///
+/// Each layer is then set to exactly the fluid's density, slab by slab (slabs at most rc/10
+/// thick, surplus particles dropped and missing ones added at random places, by `layers.seed`).
+/// Why: a frozen layer is one quenched sample, and the fluid's density next to the wall
+/// follows exp(−ΔU/kBT) of its repulsion. With a = 25, ρ = 3 the wall half-space pushes a
+/// particle at contact with about 7.9 kBT, so a layer only 5 % denser than the fluid (one
+/// standard deviation of a 200-particle sample) already lowers the contact density by about a
+/// third (measured: 2.1 against 3.0 at the wall, 2.71 in the 0.5-wide bin next to it).
+///
+/// Checks that each layer is at least `thickness ≥ rc` deep. Dropping particles keeps the
+/// order of the others; added ones are appended with ids after the largest one. Returns the
+/// number of wall particles.
+pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel, layers: &WallLayers) -> Result<usize, EngineError> {
     let a = channel.axis;
+    let WallLayers { thickness, rc, density, kind, seed } = *layers;
     if !(thickness.is_finite() && rc.is_finite() && thickness >= rc) {
         return Err(EngineError::BadParameter(format!(
             "wall layers: thickness {thickness} must be at least the cutoff rc = {rc}"
         )));
     }
-    let room = [("lower", channel.lo.position - sim_box.lo()[a]), ("upper", sim_box.hi()[a] - channel.hi.position)];
-    for (which, depth) in room {
-        if depth < thickness {
+    if !(density.is_finite() && density > 0.0) {
+        return Err(EngineError::BadParameter(format!("wall layers: density {density} must be positive and finite")));
+    }
+    if kind as usize >= state.masses.len() {
+        return Err(EngineError::BadParameter(format!("wall layers: type {kind} has no mass ({} types)", state.masses.len())));
+    }
+    let (box_lo, box_hi) = (sim_box.lo()[a], sim_box.hi()[a]);
+    let room = [("lower", box_lo, channel.lo.position), ("upper", channel.hi.position, box_hi)];
+    for (which, from, to) in room {
+        if to - from < thickness {
             return Err(EngineError::BadParameter(format!(
-                "wall layers: only {depth} between the {which} wall and the box face along {}, less than the thickness {thickness}",
+                "wall layers: only {} between the {which} wall and the box face along {}, less than the thickness {thickness}",
+                to - from,
                 AXES[a]
             )));
         }
     }
-    let mut frozen = 0;
     for i in 0..state.len() {
         if let Some(w) = channel.wall_beyond(state.x[i][a]) {
             state.frozen[i] = true;
             state.v[i] = w.velocity;
-            frozen += 1;
+            state.types[i] = kind;
         }
     }
-    Ok(frozen)
+
+    let cross_section = sim_box.volume() / sim_box.len()[a];
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut keep = vec![true; state.len()];
+    let mut added = Vec::new();
+    for ((_, from, to), wall) in room.into_iter().zip([channel.lo, channel.hi]) {
+        let slabs = (10.0 * (to - from) / rc).ceil().max(1.0) as usize;
+        let h = (to - from) / slabs as f64;
+        let target = (density * cross_section * h).round() as usize;
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); slabs];
+        for i in 0..state.len() {
+            let c = state.x[i][a];
+            if channel.wall_beyond(c) == Some(wall) {
+                members[(((c - from) / h) as usize).min(slabs - 1)].push(i);
+            }
+        }
+        for (k, slab) in members.iter_mut().enumerate() {
+            if slab.len() > target {
+                // A uniformly random subset of the surplus, independent of the state's order.
+                let surplus = slab.len() - target;
+                for &i in rand::seq::index::sample(&mut rng, slab.len(), surplus).iter().map(|j| &slab[j]) {
+                    keep[i] = false;
+                }
+            }
+            for _ in slab.len()..target {
+                let mut x = sim_box.lo() + Vec3::new(rng.gen(), rng.gen(), rng.gen()).component_mul(&sim_box.len());
+                x[a] = from + (k as f64 + rng.gen::<f64>()) * h;
+                added.push((x, wall.velocity));
+            }
+        }
+    }
+    state.retain(&keep);
+    let mut next_id = state.ids.iter().max().map_or(0, |&m| m + 1);
+    for (x, v) in added {
+        state.push(Particle { x, v, kind, id: next_id, molecule: 0, frozen: true });
+        next_id = next_id.checked_add(1).ok_or_else(|| EngineError::BadParameter("wall layers: ids overflow u32".into()))?;
+    }
+    Ok(state.frozen.iter().zip(&state.x).filter(|(f, x)| **f && channel.wall_beyond(x[a]).is_some()).count())
 }
 
 /// Bounce-back off the two walls of a [`Channel`] for every mobile particle, and the motion of

@@ -12,7 +12,7 @@ use super::{SceneError, SourcedScene};
 use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
 use crate::engine::minimize::{minimize, Fire, StopCriteria};
-use crate::engine::walls::{freeze_wall_layers, Channel, Wall};
+use crate::engine::walls::{freeze_wall_layers, Channel, Wall, WallLayers};
 use crate::engine::{Particle, Settings, SimBox, Simulation, State};
 use crate::kernels::dpd::{Dpd, DpdCoeffs};
 use crate::mesh::{generate, io as mesh_io, Mesh};
@@ -387,13 +387,20 @@ impl Model {
             let particles = fill(&sim_box, &membrane, &membrane.positions, &masses, &spec).map_err(SceneError::engine)?;
             particles.into_iter().for_each(|p| initial.push(Particle { molecule: 0, ..p }));
         }
-        if let Some(w) = &walls {
+        // Without a fluid there is nothing to freeze beyond the walls.
+        if let (Some(w), Some(f)) = (&walls, fluid) {
             let channel = w.channel(&sim_box)?;
-            freeze_wall_layers(&mut initial, &sim_box, &channel, w.layer, fluid.map_or(1.0, |f| f.cutoff)).map_err(SceneError::engine)?;
-            for i in nmembrane..initial.len() {
-                if initial.frozen[i] {
-                    initial.types[i] = types::WALL;
-                }
+            let layers = WallLayers {
+                thickness: w.layer,
+                rc: f.cutoff,
+                density: f.density,
+                kind: types::WALL,
+                seed: scene.seed as u64 + 2,
+            };
+            freeze_wall_layers(&mut initial, &sim_box, &channel, &layers).map_err(SceneError::engine)?;
+            // Layers lose and gain particles: fluid and wall ids follow the membrane's again.
+            for (i, id) in initial.ids.iter_mut().enumerate().skip(nmembrane) {
+                *id = i as u32 + FIRST_ID;
             }
         }
         Ok(Model {

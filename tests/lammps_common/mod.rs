@@ -73,6 +73,13 @@ fn prefix() -> PathBuf {
     root.join(std::env::var_os("LAMMPS_PREFIX").unwrap_or_else(|| ".venv".into()))
 }
 
+/// The wheel's `lmp` binary, which must exist.
+pub fn lmp_binary() -> PathBuf {
+    let lmp = prefix().join("bin").join("lmp");
+    assert!(lmp.is_file(), "{} is missing: run `bash scripts/setup-lammps.sh`", lmp.display());
+    lmp
+}
+
 /// Runs the deck `input` (in its folder) with `lmp` on `ranks` MPI ranks under the `mpich`
 /// wheel's `mpirun`, with the plugin on `LAMMPS_PLUGIN_PATH`; returns the screen output, or
 /// panics with it when LAMMPS fails.
