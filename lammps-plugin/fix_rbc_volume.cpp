@@ -29,7 +29,7 @@ constexpr int NCOLUMNS = 8;
 
 FixRBCVolume::FixRBCVolume(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), angle_type(0), coeff{0.0, 0.0, 1.0}, xref_index(-1), cells_ready(false),
-    energy_total(0.0)
+    energy_total(0.0), peratom(lmp->memory)
 {
   const char *usage = "fix ID group rbc/volume angle-type ka KA kv KV [vratio R]";
   if (narg < 6) error->all(FLERR, "Fix rbc/volume: too few arguments; usage: {}", usage);
@@ -67,6 +67,10 @@ FixRBCVolume::FixRBCVolume(LAMMPS *lmp, int narg, char **arg) :
   global_freq = 1;
   energy_global_flag = 1;
   virial_global_flag = 1;
+  // Per atom: each triangle's share of its cell's energy by area, and its r ⊗ f (see apply).
+  energy_peratom_flag = 1;
+  virial_peratom_flag = 1;
+  comm_reverse = RbcPerAtom::COLUMNS;
   // A force-field term: its energy and virial count by default (fix_modify energy/virial no
   // turns them off), so that thermo pe, pressure and minimize see it.
   thermo_energy = 1;
@@ -163,30 +167,34 @@ void FixRBCVolume::setup_cells()
   cells_ready = true;
 }
 
-void FixRBCVolume::setup_pre_reverse(int /*eflag*/, int vflag)
+void FixRBCVolume::setup_pre_reverse(int eflag, int vflag)
 {
   setup_cells();
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
-void FixRBCVolume::pre_reverse(int /*eflag*/, int vflag)
+void FixRBCVolume::pre_reverse(int eflag, int vflag)
 {
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
-void FixRBCVolume::min_pre_reverse(int /*eflag*/, int vflag)
+void FixRBCVolume::min_pre_reverse(int eflag, int vflag)
 {
-  apply(vflag);
+  apply(eflag, vflag);
 }
 
 /* One force evaluation: this rank's sums, one MPI_Allreduce, the cells' energies and slopes, the
    forces (on ghosts too with newton_bond on; the reverse communication that follows brings them
-   home) and this rank's share of the virial. */
+   home) and this rank's share of the virial. Per atom, when compute pe/atom or stress/atom asks:
+   each vertex gets a third of its triangles' shares of the cell's energy (in proportion to their
+   areas) and its own r ⊗ f of each triangle; ghost shares are sent to their owners here. */
 
-void FixRBCVolume::apply(int vflag)
+void FixRBCVolume::apply(int eflag, int vflag)
 {
   if (!cells_ready) setup_cells();
-  v_init(vflag);
+  ev_init(eflag, vflag);
+  const bool per_atom = eflag_atom || vflag_atom;
+  if (per_atom) peratom.prepare(atom->nmax, atom->nlocal + atom->nghost);
   char message[MESSAGE_CAPACITY];
   const RbcReport rep = report(message, sizeof(message));
 
@@ -215,9 +223,26 @@ void FixRBCVolume::apply(int vflag)
   for (double e : energy) energy_total += e;
 
   double w[6];
-  if (rbc_fix_volume_forces(&a, slope.data(), w, &rep) != RBC_OK) error->one(FLERR, message);
+  if (rbc_fix_volume_forces(&a, total.data(), energy.data(), slope.data(),
+                            per_atom ? peratom.energy_rows() : nullptr,
+                            per_atom ? peratom.virial_rows() : nullptr, w, &rep) != RBC_OK)
+    error->one(FLERR, message);
   if (vflag_global)
     for (int k = 0; k < 6; k++) virial[k] += w[k];
+  if (per_atom) {
+    if (force->newton_bond) comm->reverse_comm(this);
+    peratom.add_to(eflag_atom ? eatom : nullptr, vflag_atom ? vatom : nullptr, nlocal);
+  }
+}
+
+int FixRBCVolume::pack_reverse_comm(int n, int first, double *buf)
+{
+  return peratom.pack(n, first, buf);
+}
+
+void FixRBCVolume::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  peratom.unpack(n, list, buf);
 }
 
 /* The energy of all cells (the same on every rank). */
@@ -250,5 +275,5 @@ double FixRBCVolume::memory_usage()
 {
   return (double) (cell_of_molecule.size() + molecule_of_cell.size()) * sizeof(int) +
       (double) (reference.size() + local.size() + total.size() + energy.size() + slope.size() +
-                shift.size()) * sizeof(double);
+                shift.size()) * sizeof(double) + peratom.memory_usage();
 }

@@ -9,6 +9,7 @@
 
 #include "fix.h"
 #include "rbc_kernels.h"
+#include "rbc_peratom.h"
 
 #include <vector>
 
@@ -25,6 +26,8 @@ class FixRBCVolume : public Fix {
   void min_pre_reverse(int, int) override;
   double compute_scalar() override;
   double compute_array(int, int) override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
   double memory_usage() override;
 
  protected:
@@ -39,9 +42,10 @@ class FixRBCVolume : public Fix {
   std::vector<double> energy, slope;   // per cell [U_area, U_volume], [dU/dA, dU/dV]
   double energy_total;
   std::vector<double> shift;           // per owned atom, 3 doubles: unwrapping lattice vector
+  RbcPerAtom peratom;                  // shares of owned and ghost atoms, when asked for
 
   void setup_cells();
-  void apply(int vflag);
+  void apply(int eflag, int vflag);
   RbcFixVolumeArgs args(const double *x, const double *shift_rows, double *f);
   RbcReport report(char *buf, size_t capacity);
 };

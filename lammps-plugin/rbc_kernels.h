@@ -198,7 +198,8 @@ int rbc_fix_volume_sums(const RbcFixVolumeArgs *args, double *sums, const RbcRep
 int rbc_fix_volume_cells(const RbcVolumeCoeff *coeff, int ncells, const double *totals,
                          const double *reference, const int *molecule_of_cell, double *energy,
                          double *slope, char *message, size_t capacity);
-int rbc_fix_volume_forces(const RbcFixVolumeArgs *args, const double *slope, double *virial,
+int rbc_fix_volume_forces(const RbcFixVolumeArgs *args, const double *totals, const double *energy,
+                          const double *slope, double *eatom, double (*vatom)[6], double *virial,
                           const RbcReport *report);
 int rbc_fix_volume_check_coeff(const RbcVolumeCoeff *coeff, char *message, size_t capacity);
 

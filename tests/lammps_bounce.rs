@@ -12,6 +12,8 @@
 //!   that the bounces and their reactions on the bilayer are the only interaction: total linear
 //!   momentum conserved to round-off, engine = LAMMPS on 1 rank = LAMMPS on 2 ranks, positions
 //!   and velocities; with the bilayer held (`held`, frozen in the engine) the same again;
+//! - a run continued from `write_restart` equals the uninterrupted one, bit for bit, and
+//!   fix rbc/bounce's counters (reflections, leaked) go on from the restart file's;
 //! - bad arguments and decks are refused with messages that say what is wrong.
 //!
 //! These tests fail, never skip, when LAMMPS or the plugin is missing.
@@ -520,4 +522,73 @@ fn bad_arguments_are_refused_with_clear_messages() {
     cell_refused("fix b all rbc/bounce angle_type 1 inner 3 outer 4\nrun 0\n", "is a bilayer vertex and in the fix group");
     cell_refused("group some type 2 3 4\nfix b some rbc/bounce angle_type 1 inner 3 outer 4\nrun 0\n", "has type 2, neither the inner");
     cell_refused("fix b fluid rbc/bounce angle_type 1 inner 4 outer 3 check 1 leak error\nrun 1\n", "fluid atoms are on the wrong side of a membrane");
+}
+
+// ---- Restart ----
+
+/// The steps before and after the restart file.
+const BEFORE: u64 = 100;
+const AFTER: u64 = 100;
+/// Outer fluid atoms typed as inner, so that every check counts them as leaked.
+const MISTYPED: usize = 5;
+
+/// fix rbc/bounce keeps its counters through a restart file: the fluid around the moving cell
+/// (with `MISTYPED` outer atoms typed inner, so the leak count is not zero), `write_restart`
+/// after `BEFORE` steps, then `AFTER` more; read back in another process with a fix of the same
+/// ID and style, it reports the counts of the restart step before running, and after `AFTER`
+/// steps the same counts, positions and velocities as the uninterrupted run, bit for bit, on one
+/// and two ranks.
+#[test]
+fn bounce_counters_survive_a_restart() {
+    let (mut scene, _) = cell_scene();
+    let centre = Vec3::repeat(SIDE / 2.0);
+    let mut outer: Vec<usize> = (0..scene.particles.len()).filter(|&k| scene.particles[k].kind == 3).collect();
+    outer.sort_by(|&a, &b| (scene.particles[b].x - centre).norm().total_cmp(&(scene.particles[a].x - centre).norm()));
+    for &k in &outer[..MISTYPED] {
+        scene.particles[k].kind = 2;
+    }
+    let dir = scratch(SUITE, "restart");
+    let data = dir.join("cell.data");
+    scene.write_data(&data);
+    let whole = cell_deck_with(&data, &cell_table(), "leak count");
+    let setup = &whole[..whole.find("fix b ").unwrap()];
+    // What a restart file does not hold: communication of velocities is kept, but the pair,
+    // angle and neighbour settings are given again, as are the fixes.
+    let again = format!(
+        "processors * 1 1\nread_restart state.{BEFORE}\ncomm_modify vel yes\nangle_style zero\nangle_coeff *\n{}neighbor 0.3 bin\n{MEMBRANE_APART}",
+        pair_lines(&cell_table(), 4)
+    );
+    let fixes = format!("fix b fluid rbc/bounce angle_type 1 inner 3 outer 4 check {CHECK} leak count\nfix nve all nve\nthermo_style custom step f_b[1] f_b[2]\nthermo 50\n");
+    let counts = |tag: &str| format!("print \"{tag}REFLECTIONS $(f_b[1])\"\nprint \"{tag}LEAKED $(f_b[2])\"\n");
+    let finish = format!("{}{DUMP}{VELOCITIES}", counts(""));
+    let unbroken = format!("{setup}{fixes}run {BEFORE}\n{}write_restart state.{BEFORE}\nrun {AFTER}\n{finish}", counts("AT_RESTART_"));
+    let continued = format!("{again}{fixes}{}run {AFTER}\n{finish}", counts("AT_RESTART_"));
+    for ranks in [1, 2] {
+        let rank_dir = dir.join(format!("np{ranks}"));
+        std::fs::create_dir_all(&rank_dir).unwrap();
+        let mut results = Vec::new();
+        for (name, text) in [("in.unbroken", &unbroken), ("in.continued", &continued)] {
+            let out = mpirun_lmp(ranks, &deck(&rank_dir, name, text));
+            assert!(out.contains(&format!("{ranks} by 1 by 1 MPI processor grid")), "{out}");
+            let keys = ["AT_RESTART_REFLECTIONS", "AT_RESTART_LEAKED", "REFLECTIONS", "LEAKED"];
+            let counters: Vec<f64> = keys.iter().map(|k| printed(&out, k)).collect();
+            let (x, v) = (read_dump(&rank_dir.join("final.dump")), read_dump(&rank_dir.join("final_v.dump")));
+            results.push((counters, x, v));
+        }
+        let (unbroken, continued) = (&results[0], &results[1]);
+        eprintln!(
+            "bounce restart, {ranks} rank(s): reflections {} at step {BEFORE}, {} at {}; leaked {} / {}; continued {:?}",
+            unbroken.0[0],
+            unbroken.0[2],
+            BEFORE + AFTER,
+            unbroken.0[1],
+            unbroken.0[3],
+            continued.0
+        );
+        assert!(unbroken.0[0] > 20.0 && unbroken.0[2] > unbroken.0[0], "reflections {:?}: the test would be weak", unbroken.0);
+        assert_eq!(unbroken.0[1], MISTYPED as f64, "leaked at the restart step: the mistyped atoms");
+        assert_eq!(continued.0, unbroken.0, "{ranks} rank(s): counters at and after the restart");
+        assert!(continued.1 == unbroken.1, "{ranks} rank(s): positions differ, by up to {:e}", gap(&continued.1, &unbroken.1));
+        assert!(continued.2 == unbroken.2, "{ranks} rank(s): velocities differ, by up to {:e}", gap(&continued.2, &unbroken.2));
+    }
 }

@@ -7,7 +7,8 @@
 //! (`compute pressure NULL <style>`): LAMMPS's convention `Σ_i S_i = -V P_virial`. Each check runs
 //! with `newton on` and `off` and on one and two MPI ranks, on a deformed two-component cell across
 //! a corner of the periodic box (so that many elements are computed through ghost atoms and, on two
-//! ranks, split between them).
+//! ranks, split between them). `fix rbc/volume` is checked the same way and, atom by atom,
+//! against the native kernels (`Σ_t r ⊗ f` per atom, the energy split by triangle area).
 //!
 //! Restart: a run continued from `write_restart`/`read_restart` equals the uninterrupted one,
 //! the fixes' counters included.
@@ -359,5 +360,97 @@ fn coupling_state_survives_a_restart() {
         assert!(reference.1[0] > 0.0 && reference.1[0] < NV as f64, "{} broken: the test needs some, not all", reference.1[0]);
         assert_eq!(continued.1, reference.1, "{ranks} rank(s): broken count and pe after the restart");
         assert!(continued.0 == reference.0, "{ranks} rank(s): the continued run's atoms differ from the uninterrupted run's");
+    }
+}
+
+/// `fix rbc/volume` on the bilayer, with both terms working (the deformed cell is off its
+/// reference area and volume): per atom and the global values, then the per-atom rows dumped.
+fn volume_deck(newton: &str) -> String {
+    let stress: Vec<String> = (1..=6).map(|k| format!("c_sa_fix[{k}]")).collect();
+    let mut d = header(newton) + STYLES + &measures("fix", "fix");
+    writeln!(d, "fix vol bilayer rbc/volume 1 ka {VOLUME_KA} kv {VOLUME_KV}\nthermo_style custom step f_vol {}\nrun 0", columns("fix")).unwrap();
+    d += &report("fix").replace("SUMS fix", "SUMS fix_volume");
+    writeln!(d, "print \"ENERGY $(f_vol:%.17g)\"").unwrap();
+    writeln!(d, "write_dump all custom peratom.dump id c_pea_fix {} modify sort id format float %.17g", stress.join(" ")).unwrap();
+    d
+}
+
+const VOLUME_KA: f64 = 50.0;
+const VOLUME_KV: f64 = 80.0;
+
+/// What fix rbc/volume's per-atom rows must be, from the native kernels on the bilayer of
+/// `cell` (unwrapped positions): per atom the energy and virial `[xx yy zz xy xz yz]`, and the
+/// total energy. The virial is Σ over each atom's triangles of `r ⊗ f` with that triangle's
+/// forces alone (one triangle at a time through the kernels); the energy is the documented split,
+/// a third of each triangle's area share `A_t / A` of the cell's energy per vertex.
+fn volume_expected(cell: &Cell) -> (Vec<f64>, Vec<[f64; 6]>, f64) {
+    use rbc::kernels::{area, volume};
+    let (x, x0) = (&cell.x[..NV], &cell.reference[..NV]);
+    let tris = &cell.triangles;
+    let one_cell = vec![0u32; tris.len()];
+    let (mut a, mut a0, mut v, mut v0) = ([0.0], [0.0], [0.0], [0.0]);
+    area::totals(tris, &one_cell, x, &mut a).unwrap();
+    area::totals(tris, &one_cell, x0, &mut a0).unwrap();
+    volume::totals(tris, &one_cell, x, &mut v).unwrap();
+    volume::totals(tris, &one_cell, x0, &mut v0).unwrap();
+    let (ka, kv) = (area::GlobalArea::new(VOLUME_KA).unwrap(), volume::Volume::new(VOLUME_KV).unwrap());
+    let (mut ea, mut ev) = ([0.0], [0.0]);
+    let mut energy = vec![0.0; 2 * NV];
+    let mut w = vec![[0.0; 6]; 2 * NV];
+    let mut f = vec![Vec3::zeros(); NV];
+    for tri in tris {
+        let one = std::slice::from_ref(tri);
+        area::accumulate_global(&ka, one, &[0], &a, &a0, x, &mut f, &mut ea).unwrap();
+        volume::accumulate(&kv, one, &[0], &v, &v0, x, &mut f, &mut ev).unwrap();
+        let [p, q, r] = tri.map(|i| x[i as usize]);
+        let share = (ea[0] + ev[0]) * 0.5 * (q - p).cross(&(r - p)).norm() / a[0];
+        for &i in tri {
+            let (xi, fi) = (x[i as usize], std::mem::replace(&mut f[i as usize], Vec3::zeros()));
+            let rf = [xi.x * fi.x, xi.y * fi.y, xi.z * fi.z, xi.x * fi.y, xi.x * fi.z, xi.y * fi.z];
+            w[i as usize].iter_mut().zip(rf).for_each(|(s, c)| *s += c);
+            energy[i as usize] += share / 3.0;
+        }
+    }
+    (energy, w, ea[0] + ev[0])
+}
+
+/// fix rbc/volume tallies per-atom energy and virial: summed they are its energy and `-V` times
+/// its pressure, and atom by atom they are what the native kernels give (the virial `Σ_t r ⊗ f`,
+/// the energy split by triangle area), with newton on and off, on one and two MPI ranks.
+#[test]
+fn volume_fix_per_atom_energy_and_virial() {
+    let cell = Cell::new(4);
+    let (energy, virial, total) = volume_expected(&cell);
+    let w_scale = virial.iter().flatten().fold(0.0f64, |m, c| m.max(c.abs()));
+    let e_scale = energy.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    assert!(total > 0.0 && w_scale > 0.0, "the fix has no work to do: the test would be vacuous");
+    for newton in ["on", "off"] {
+        for ranks in [1, 2] {
+            let what = format!("fix rbc/volume, newton {newton}, {ranks} rank(s)");
+            let dir = scratch(SUITE, &format!("volume-{newton}-{ranks}"));
+            cell.write_data(&dir.join("cell.data"));
+            let input = dir.join("in.volume");
+            std::fs::write(&input, volume_deck(newton)).unwrap();
+            let out = mpirun_lmp(ranks, &input);
+            assert_eq!(check(&out, &what), ["fix_volume"], "{out}");
+            let e = lammps_common::printed(&out, "ENERGY");
+            assert!((e - total).abs() <= TOL * total, "{what}: energy {e}, the kernels give {total}");
+
+            let text = std::fs::read_to_string(dir.join("peratom.dump")).unwrap();
+            let rows: Vec<Vec<f64>> = text.lines().skip(9).map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect()).collect();
+            assert_eq!(rows.len(), 2 * NV, "{what}: dumped rows");
+            let (mut de, mut dw) = (0.0f64, 0.0f64);
+            for row in &rows {
+                let i = row[0] as usize - 1;
+                de = de.max((row[1] - energy[i]).abs());
+                // stress/atom is minus the virial (lj units).
+                for k in 0..6 {
+                    dw = dw.max((row[2 + k] + virial[i][k]).abs());
+                }
+            }
+            eprintln!("{what}: per-atom energy within {de:.2e} of the split (largest {e_scale:.3e}), virial within {dw:.2e} of Σ r⊗f (largest {w_scale:.3e})");
+            assert!(de <= TOL * e_scale, "{what}: per-atom energy off by {de:e}");
+            assert!(dw <= TOL * w_scale, "{what}: per-atom virial off by {dw:e}");
+        }
     }
 }

@@ -23,7 +23,7 @@
 //! closest images of it). Forces on ghost atoms (newton_bond on) are summed into their owners
 //! by LAMMPS's reverse communication, which is why the fix runs in `pre_reverse`.
 
-use super::abi::{slice, slice_mut, vec3s, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{outer, slice, slice_mut, vec3s, write_message, PerAtom, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::{signed_volume, triangle_area, Vec3};
 use crate::kernels::area::{area_and_gradient, penalty};
 use crate::kernels::volume::volume_gradient;
@@ -331,25 +331,61 @@ pub unsafe extern "C" fn rbc_fix_volume_cells(
     }
 }
 
+/// The part of its cell's energy that one vertex of a triangle carries in `compute pe/atom`: the
+/// cell's energy (both terms, `cell_energy = [U_area, U_volume]`) in proportion to the
+/// triangle's share `area / cell_area` of the cell's area, a third of that per vertex. Summed
+/// over a cell's triangles and their vertices it is the cell's energy. The volume term is split
+/// by area too, not by the triangles' signed volumes `X1·(X2 × X3)/6`: those depend on the
+/// origin and can be negative, the area shares are positive and the same in every frame (a
+/// uniform pressure `dU/dV` acting on the surface). `cell_area > 0` for every cell that passed
+/// [`cells`] (a positive volume needs a positive area).
+#[inline]
+pub fn vertex_energy(cell_energy: [f64; 2], cell_area: f64, area: f64) -> f64 {
+    (cell_energy[0] + cell_energy[1]) * (area / cell_area) / 3.0
+}
+
 /// Phase 2b: adds the forces `-dU/dA ∇A - dU/dV ∇V` of every triangle on this rank and writes
 /// this rank's virial `Σ X_k f_k` (unwrapped positions, LAMMPS's order xx yy zz xy xz yz; the
 /// volume forces of one triangle do not sum to zero, so the virial is taken about the frame's
 /// origin, which over a closed cell gives exactly `-(dU/dV) V` on the diagonal). With
 /// `newton_bond` off only owned atoms get forces, and only their terms enter the virial.
 ///
+/// Per atom (for `compute pe/atom` and `compute stress/atom`; `eatom`, `vatom` null when not
+/// asked for, else `nall` rows): each atom that gets a triangle's force `f_k` gets that
+/// triangle's `X_k ⊗ f_k` (so the rows sum to `virial`) and its [`vertex_energy`]. With
+/// `newton_bond` on ghost rows get shares too, which the C++ side sends to their owners.
+///
 /// # Safety
-/// As [`RbcFixVolumeArgs`] states (`f` non-null); `slope` holds `ncells` pairs; `virial` 6 doubles.
+/// As [`RbcFixVolumeArgs`] states (`f` non-null); `totals`, `energy` and `slope` hold `ncells`
+/// pairs (the reduced `[A, V]`, the energies and slopes of [`cells`]); `virial` 6 doubles;
+/// `eatom` and `vatom` null or `nall` rows.
 #[no_mangle]
-pub unsafe extern "C" fn rbc_fix_volume_forces(args: *const RbcFixVolumeArgs, slope: *const f64, virial: *mut f64, report: *const RbcReport) -> i32 {
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn rbc_fix_volume_forces(
+    args: *const RbcFixVolumeArgs,
+    totals: *const f64,
+    energy: *const f64,
+    slope: *const f64,
+    eatom: *mut f64,
+    vatom: *mut [f64; 6],
+    virial: *mut f64,
+    report: *const RbcReport,
+) -> i32 {
     let (a, report) = (&*args, &*report);
-    let slope = slice(slope as *const [f64; 2], a.ncells.max(0) as usize);
+    let ncells = a.ncells.max(0) as usize;
+    let totals = slice(totals as *const [f64; 2], ncells);
+    let energy = slice(energy as *const [f64; 2], ncells);
+    let slope = slice(slope as *const [f64; 2], ncells);
     let cell_of_molecule = slice(a.cell_of_molecule, a.nmolecule.max(0) as usize);
-    let f = super::abi::vec3s_mut(a.f, a.nall.max(0) as usize);
+    let nall = a.nall.max(0) as usize;
+    let f = super::abi::vec3s_mut(a.f, nall);
+    let mut per_atom = PerAtom::new(eatom, vatom, nall);
     let view = View::new(a);
     let mut w = [0.0; 6];
     let result = view.each(false, |tri| {
         let c = cell_of(cell_of_molecule, tri)?;
-        let [s_area, s_volume] = *slope.get(c).ok_or(FixFault::UnknownMolecule { atoms: tri.atoms, molecule: tri.molecule })?;
+        let unknown = || FixFault::UnknownMolecule { atoms: tri.atoms, molecule: tri.molecule };
+        let [s_area, s_volume] = *slope.get(c).ok_or_else(unknown)?;
         let mut fe = volume_gradient(&tri.x).map(|g| g * -s_volume);
         if s_area != 0.0 {
             let (_, grad) = area_and_gradient(&tri.x)
@@ -358,14 +394,20 @@ pub unsafe extern "C" fn rbc_fix_volume_forces(args: *const RbcFixVolumeArgs, sl
                 *fk -= g * s_area;
             }
         }
+        let e_vertex = if per_atom.wanted() {
+            let (cell_energy, cell_area) = (*energy.get(c).ok_or_else(unknown)?, totals.get(c).ok_or_else(unknown)?[0]);
+            vertex_energy(cell_energy, cell_area, triangle_area(&tri.x[0], &tri.x[1], &tri.x[2]))
+        } else {
+            0.0
+        };
         for k in 0..3 {
             let i = tri.atoms[k];
             if view.newton_bond || i < view.nlocal {
                 f[i] += fe[k];
-                let (r, fk) = (&tri.x[k], &fe[k]);
-                for (wv, v) in w.iter_mut().zip([r.x * fk.x, r.y * fk.y, r.z * fk.z, r.x * fk.y, r.x * fk.z, r.y * fk.z]) {
-                    *wv += v;
-                }
+                let wk = outer(&tri.x[k], &fe[k]);
+                w.iter_mut().zip(wk).for_each(|(wv, v)| *wv += v);
+                per_atom.add_virial(i, &wk);
+                per_atom.add_energy(i, e_vertex);
             }
         }
         Ok(())
@@ -487,8 +529,12 @@ mod tests {
         };
         assert_eq!(rc, RBC_OK);
         let mut virial = [0.0; 6];
+        let (mut eatom, mut vatom) = (vec![0.0; s.x.len()], vec![[0.0; 6]; s.x.len()]);
         let a = args(&s, &s.x, &mut f, &cell_of_molecule, 2, &mask, s.x.len(), true);
-        assert_eq!(unsafe { rbc_fix_volume_forces(&a, slope.as_ptr(), virial.as_mut_ptr(), &rep) }, RBC_OK);
+        let rc = unsafe {
+            rbc_fix_volume_forces(&a, totals.as_ptr(), energy.as_ptr(), slope.as_ptr(), eatom.as_mut_ptr(), vatom.as_mut_ptr(), virial.as_mut_ptr(), &rep)
+        };
+        assert_eq!(rc, RBC_OK);
 
         // The kernels on the same triangles.
         let tris: Vec<[u32; 3]> = s.angles[..16].iter().map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect();
@@ -509,10 +555,30 @@ mod tests {
         for (p, q) in f.iter().zip(&f_native) {
             assert!((p - q).norm() <= 1e-13 * q.norm(), "{p} vs {q}");
         }
+        let scale = ta.virial[0].abs().max(tv.virial[0].abs());
         for k in 0..6 {
             let w = ta.virial[k] + tv.virial[k];
-            assert!((virial[k] - w).abs() <= 1e-12 * ta.virial[0].abs().max(tv.virial[0].abs()), "virial[{k}] {} vs {w}", virial[k]);
+            assert!((virial[k] - w).abs() <= 1e-12 * scale, "virial[{k}] {} vs {w}", virial[k]);
         }
+
+        // Per atom: one frame here, so each atom's rows are x_i ⊗ F_i of the kernels' total force
+        // on it, and its energy a third of the area share of each of its triangles.
+        let mut e_expected = vec![0.0; s.x.len()];
+        for (tri, &c) in tris.iter().zip(&cell) {
+            let [p, q, r] = tri.map(|i| s.x[i as usize]);
+            let share = (ea[c as usize] + ev[c as usize]) * triangle_area(&p, &q, &r) / a_tot[c as usize];
+            tri.iter().for_each(|&i| e_expected[i as usize] += share / 3.0);
+        }
+        for i in 0..s.x.len() {
+            let want = outer(&s.x[i], &f_native[i]);
+            for k in 0..6 {
+                assert!((vatom[i][k] - want[k]).abs() <= 1e-12 * scale, "atom {i} virial[{k}] {} vs {}", vatom[i][k], want[k]);
+            }
+            assert!((eatom[i] - e_expected[i]).abs() <= 1e-14 * e_expected[i], "atom {i} energy {} vs {}", eatom[i], e_expected[i]);
+        }
+        let e_sum: f64 = eatom.iter().sum();
+        let e_cells: f64 = ea.iter().chain(&ev).sum();
+        assert!((e_sum - e_cells).abs() <= 1e-13 * e_cells, "Σ eatom {e_sum} vs {e_cells}");
     }
 
     /// One "rank" of `s` with newton_bond off: its owned atoms first, then the others as ghosts,
@@ -545,29 +611,37 @@ mod tests {
         let cell_of_molecule = [-1, 0, -1, 1];
         let mut buf = [0 as c_char; 256];
         let rep = report(&mut buf);
-        let slope = [0.3, -1.1, 2.0, 0.7];
+        let (slope, energy) = ([0.3, -1.1, 2.0, 0.7], [0.5, 0.25, 1.5, 2.0]);
         let mut whole = [0.0; 4];
         let mut w_whole = [0.0; 6];
         let mut f_whole = vec![Vec3::zeros(); n];
+        let (mut e_whole, mut v_whole) = (vec![0.0; n], vec![[0.0; 6]; n]);
         unsafe {
             rbc_fix_volume_sums(&args(&s, &s.x, &mut f_whole, &cell_of_molecule, 2, &mask, n, true), whole.as_mut_ptr(), &rep);
-            rbc_fix_volume_forces(&args(&s, &s.x, &mut f_whole, &cell_of_molecule, 2, &mask, n, true), slope.as_ptr(), w_whole.as_mut_ptr(), &rep);
+            let a = args(&s, &s.x, &mut f_whole, &cell_of_molecule, 2, &mask, n, true);
+            rbc_fix_volume_forces(&a, whole.as_ptr(), energy.as_ptr(), slope.as_ptr(), e_whole.as_mut_ptr(), v_whole.as_mut_ptr(), w_whole.as_mut_ptr(), &rep);
         }
 
         let (mut sums, mut w) = ([0.0; 4], [0.0; 6]);
         let mut f = vec![Vec3::zeros(); n];
+        let (mut e, mut v) = (vec![0.0; n], vec![[0.0; 6]; n]);
         for owned in [0..7, 7..n] {
             let nlocal = owned.len();
             let (r, index) = rank_view(&s, owned.clone());
             let (mut part, mut w_part) = ([0.0; 4], [0.0; 6]);
             let mut f_part = vec![Vec3::zeros(); n];
+            let (mut e_part, mut v_part) = (vec![0.0; n], vec![[0.0; 6]; n]);
             unsafe {
                 assert_eq!(rbc_fix_volume_sums(&args(&r, &r.x, &mut f_part, &cell_of_molecule, 2, &mask, nlocal, false), part.as_mut_ptr(), &rep), RBC_OK);
-                assert_eq!(rbc_fix_volume_forces(&args(&r, &r.x, &mut f_part, &cell_of_molecule, 2, &mask, nlocal, false), slope.as_ptr(), w_part.as_mut_ptr(), &rep), RBC_OK);
+                let a = args(&r, &r.x, &mut f_part, &cell_of_molecule, 2, &mask, nlocal, false);
+                let rc = rbc_fix_volume_forces(&a, whole.as_ptr(), energy.as_ptr(), slope.as_ptr(), e_part.as_mut_ptr(), v_part.as_mut_ptr(), w_part.as_mut_ptr(), &rep);
+                assert_eq!(rc, RBC_OK);
             }
             assert!(f_part[nlocal..].iter().all(|p| *p == Vec3::zeros()), "ghosts get no force");
+            assert!(e_part[nlocal..].iter().all(|&x| x == 0.0) && v_part[nlocal..].iter().all(|x| *x == [0.0; 6]), "ghosts get no per-atom share");
             for i in owned {
                 f[i] = f_part[index[i]];
+                (e[i], v[i]) = (e_part[index[i]], v_part[index[i]]);
             }
             sums.iter_mut().zip(part).for_each(|(a, b)| *a += b);
             w.iter_mut().zip(w_part).for_each(|(a, b)| *a += b);
@@ -580,6 +654,12 @@ mod tests {
         }
         for k in 0..6 {
             assert!((w[k] - w_whole[k]).abs() <= 1e-13 * w_whole[0].abs(), "virial {k}");
+        }
+        for i in 0..n {
+            assert!((e[i] - e_whole[i]).abs() <= 1e-14 * e_whole[i], "atom {i}: energy {} vs {}", e[i], e_whole[i]);
+            for k in 0..6 {
+                assert!((v[i][k] - v_whole[i][k]).abs() <= 1e-13 * w_whole[0].abs(), "atom {i}: virial {k}");
+            }
         }
     }
 
