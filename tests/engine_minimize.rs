@@ -1,8 +1,9 @@
-//! FIRE minimisation against problems with a known minimum: harmonic springs to fixed anchors
+//! FIRE 2.0 minimisation (and overdamped relaxation) against problems with a known minimum: harmonic springs to fixed anchors
 //! (the minimum of each particle is the stiffness-weighted mean of its anchors) and two DPD
 //! particles whose conservative repulsion vanishes only at separations ≥ rc.
 
-use rbc::engine::minimize::{minimize, relax_overdamped, Fire, MinimizeStep, Overdamped, StopCriteria, StopReason};
+use rbc::engine::fire2::{minimize_fire2, Fire2};
+use rbc::engine::minimize::{relax_overdamped, MinimizeStep, Overdamped, StopCriteria, StopReason};
 use rbc::engine::{Contribution, EngineError, ForceContext, Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
 use rbc::kernels::Tally;
@@ -88,7 +89,7 @@ fn fire_reaches_the_analytic_minimum_of_anchored_springs() {
     let ftol = 1e-9;
     let stop = StopCriteria { etol: 0.0, ftol, max_iterations: 10_000 };
     let mut steps: Vec<MinimizeStep> = Vec::new();
-    let report = minimize(&mut sim, &Fire::standard(0.05), &stop, |s| steps.push(*s)).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.05, &stop, |s| steps.push(*s)).unwrap();
     assert_eq!(report.reason, StopReason::ForceTolerance, "{report:?}");
     assert!(report.max_force < ftol);
     assert_eq!(report.iterations as usize, steps.len());
@@ -118,7 +119,7 @@ fn fire_reaches_the_analytic_minimum_of_anchored_springs() {
 fn the_energy_criterion_stops_near_the_minimum() {
     let (mut sim, _, e_min) = anchored(None);
     let stop = StopCriteria { etol: 1e-10, ftol: 0.0, max_iterations: 10_000 };
-    let report = minimize(&mut sim, &Fire::standard(0.05), &stop, |_| {}).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.05, &stop, |_| {}).unwrap();
     assert_eq!(report.reason, StopReason::EnergyTolerance, "{report:?}");
     assert!((report.energy - e_min) / e_min < 1e-6, "{} vs {e_min}", report.energy);
 }
@@ -128,28 +129,30 @@ fn maxiter_is_honoured() {
     let (mut sim, _, _) = anchored(None);
     let stop = StopCriteria { etol: 0.0, ftol: 0.0, max_iterations: 7 };
     let mut calls = 0;
-    let report = minimize(&mut sim, &Fire::standard(0.05), &stop, |_| calls += 1).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.05, &stop, |_| calls += 1).unwrap();
     assert_eq!((report.reason, report.iterations, calls), (StopReason::MaxIterations, 7, 7));
     assert!(report.max_force > 0.0);
 }
 
 #[test]
 fn a_non_finite_energy_names_the_iteration() {
-    // Evaluations: one when added, one at the start of the minimisation, then one per iteration.
+    // Evaluations: one when added, one at the start of the minimisation, one more in the first
+    // iteration (FIRE 2.0 starts as just restarted and judges its step on fresh forces), then
+    // one per iteration: the sixth, NaN, is iteration 3's.
     let (mut sim, _, _) = anchored(Some(5));
     let stop = StopCriteria { etol: 0.0, ftol: 0.0, max_iterations: 100 };
-    let err = minimize(&mut sim, &Fire::standard(0.05), &stop, |_| {}).unwrap_err();
-    assert!(matches!(err, EngineError::Minimize { iteration: 4, .. }), "{err}");
+    let err = minimize_fire2(&mut sim, &Fire2::lammps(), 0.05, &stop, |_| {}).unwrap_err();
+    assert!(matches!(err, EngineError::Minimize { iteration: 3, .. }), "{err}");
 }
 
 #[test]
 fn bad_parameters_are_refused() {
     let (mut sim, _, _) = anchored(None);
     let stop = StopCriteria { etol: 0.0, ftol: 1e-6, max_iterations: 10 };
-    let fire = Fire { f_dec: 1.5, ..Fire::standard(0.05) };
-    assert!(matches!(minimize(&mut sim, &fire, &stop, |_| {}), Err(EngineError::BadParameter(_))));
+    let fire = Fire2 { dtshrink: 1.5, ..Fire2::lammps() };
+    assert!(matches!(minimize_fire2(&mut sim, &fire, 0.05, &stop, |_| {}), Err(EngineError::BadParameter(_))));
     let stop = StopCriteria { ftol: -1.0, ..stop };
-    assert!(matches!(minimize(&mut sim, &Fire::standard(0.05), &stop, |_| {}), Err(EngineError::BadParameter(_))));
+    assert!(matches!(minimize_fire2(&mut sim, &Fire2::lammps(), 0.05, &stop, |_| {}), Err(EngineError::BadParameter(_))));
 }
 
 #[test]
@@ -165,7 +168,7 @@ fn two_dpd_particles_relax_to_the_cutoff() {
     let mut sim = Simulation::new(state, sim_box, dpd, Settings::default()).unwrap();
     let ftol = 1e-8;
     let stop = StopCriteria { etol: 0.0, ftol, max_iterations: 10_000 };
-    let report = minimize(&mut sim, &Fire::standard(0.01), &stop, |_| {}).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.01, &stop, |_| {}).unwrap();
     assert_eq!(report.reason, StopReason::ForceTolerance, "{report:?}");
     let d = SimBox::cube(4.0).unwrap().minimum_image(&(position_of(&sim, 1) - position_of(&sim, 0)));
     assert!(d.norm() >= coeffs.rc * (1.0 - ftol / coeffs.a), "separation {}", d.norm());

@@ -7,7 +7,8 @@
 mod common;
 
 use rbc::engine::loads::{PatchLoad, PipetteLoad};
-use rbc::engine::minimize::{minimize, Fire, StopCriteria, StopReason};
+use rbc::engine::fire2::{minimize_fire2, Fire2};
+use rbc::engine::minimize::{StopCriteria, StopReason};
 use rbc::engine::{Contribution, EngineError, ForceContext, Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
 use rbc::kernels::patch::{self, PatchForce};
@@ -375,7 +376,7 @@ fn fire_reaches_the_equilibria_of_the_loads() {
     let handle = load.handle();
     sim.add_contribution(Box::new(load)).unwrap();
     let ftol = 1e-9;
-    let report = minimize(&mut sim, &Fire::standard(0.005), &StopCriteria { etol: 0.0, ftol, max_iterations: 200_000 }, |_| {}).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.005, &StopCriteria { etol: 0.0, ftol, max_iterations: 200_000 }, |_| {}).unwrap();
     assert_eq!(report.reason, StopReason::ForceTolerance, "{report:?}");
     let s = sim.state();
     let index = s.index_of_ids();
@@ -399,7 +400,7 @@ fn fire_reaches_the_equilibria_of_the_loads() {
     let force = Vec3::new(3.0, -1.5, 0.6);
     patch.handle().set_force(force).unwrap();
     sim.add_contribution(Box::new(patch)).unwrap();
-    let report = minimize(&mut sim, &Fire::standard(0.01), &StopCriteria { etol: 0.0, ftol, max_iterations: 100_000 }, |_| {}).unwrap();
+    let report = minimize_fire2(&mut sim, &Fire2::lammps(), 0.01, &StopCriteria { etol: 0.0, ftol, max_iterations: 100_000 }, |_| {}).unwrap();
     assert_eq!(report.reason, StopReason::ForceTolerance);
     let s = sim.state();
     let index = s.index_of_ids();

@@ -21,7 +21,7 @@
 //! Sums over particles run in id order, as LAMMPS's single rank sums its atoms when their order
 //! is the data file's (the scene decks switch LAMMPS's atom sorting off for that reason).
 
-use super::minimize::{MinimizeReport, MinimizeStep, StopCriteria, StopReason};
+use super::minimize::{evaluate, MinimizeReport, MinimizeStep, StopCriteria, StopReason};
 use super::{EngineError, Simulation};
 use crate::geom::Vec3;
 
@@ -63,14 +63,8 @@ pub fn minimize_fire2(
     if !(dt0.is_finite() && dt0 > 0.0 && fire.dmax > 0.0 && fire.tmax >= fire.tmin && fire.dtgrow >= 1.0 && fire.dtshrink <= 1.0) {
         return Err(EngineError::BadParameter(format!("FIRE 2.0: dt0 = {dt0} and {fire:?} are not a valid set")));
     }
+    stop.validate()?;
     let fail = |iteration: u64, problem: String| EngineError::Minimize { iteration, problem };
-    let evaluate = |sim: &mut Simulation, iteration: u64| -> Result<f64, EngineError> {
-        let energy = sim.evaluate_forces().map_err(|e| fail(iteration, e.to_string()))?.energy;
-        if !energy.is_finite() {
-            return Err(fail(iteration, format!("the energy is {energy}")));
-        }
-        Ok(energy)
-    };
     // Mobile particles in id order; the state is re-sorted by the engine at list rebuilds.
     let order = |sim: &Simulation| {
         let s = sim.state();
@@ -86,7 +80,7 @@ pub fn minimize_fire2(
             }
         }
     }
-    let mut energy = evaluate(sim, 0)?;
+    let (mut energy, _) = evaluate(sim, 0)?;
     let (mut dt, mut alpha) = (dt0, fire.alpha0);
     let (dtmax, dtmin) = (fire.tmax * dt0, fire.tmin * dt0);
     let (mut last_uphill, mut uphill_count, mut restarted) = (0u64, 0u64, true);
@@ -157,12 +151,8 @@ pub fn minimize_fire2(
         }
         restarted = false;
         let previous = energy;
-        energy = evaluate(sim, iteration)?;
-        let s = sim.state();
-        let max_force = (0..s.len()).filter(|&i| !s.frozen[i]).map(|i| s.f[i].norm()).fold(0.0, f64::max);
-        if !max_force.is_finite() {
-            return Err(fail(iteration, "a non-finite force".into()));
-        }
+        let max_force;
+        (energy, max_force) = evaluate(sim, iteration)?;
         observe(&MinimizeStep { iteration, energy, max_force, uphill: power <= 0.0, dt });
         if stop.etol > 0.0
             && iteration - last_uphill > fire.delaystep

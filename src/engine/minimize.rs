@@ -1,71 +1,17 @@
-//! Energy minimisation by FIRE (Bitzek et al., PRL 97, 170201 (2006)) for quasi-static scenes
-//! (micropipette aspiration, optical tweezers): relax the shape under the load, change the
-//! load, relax again.
+//! Energy minimisation for quasi-static scenes (micropipette aspiration, optical tweezers:
+//! relax the shape under the load, change the load, relax again): the stopping criteria,
+//! reports and per-iteration records shared by the two minimisers, and overdamped relaxation.
+//! The scenes minimise by FIRE 2.0 exactly as LAMMPS's `min_style fire` does
+//! ([`super::fire2`]), so that both back ends follow the same path.
 //!
-//! It drives the [`Simulation`]'s forces as they are: the DPD pairs and every
+//! A minimiser drives the [`Simulation`]'s forces as they are: the DPD pairs and every
 //! [`Contribution`](super::Contribution). A minimisation is meaningful only for conservative
 //! forces, so the caller switches dissipative and random terms off (DPD γ = 0, no thermostats).
-//! The FIRE velocities live in the state's velocities, so they follow the particles when the
-//! neighbour list re-sorts them; the velocities of mobile particles are zero at the start and
-//! at the end. Frozen particles neither move nor count in the power or the force criterion.
-//!
-//! One iteration, from positions `x` with forces `F`, power `P = F·v` (sums over mobile
-//! particles, norms `|v|`, `|F|` over the whole vector):
-//!
-//! 1. if `P > 0`: `v ← (1−α) v + α |v| F/|F|`, and once more than `N_min` such steps have
-//!    passed since the last restart, `Δt ← min(f_inc Δt, Δt_max)`, `α ← f_α α`;
-//!    if `P ≤ 0`: restart, `v ← 0`, `Δt ← f_dec Δt`, `α ← α0`;
-//! 2. semi-implicit Euler: `v ← v + Δt F/m`, `x ← x + Δt v`; forces at the new `x`.
-//!
-//! The run starts as just restarted (`v = 0`, `Δt = Δt0`, `α = α0`).
+//! The velocities of mobile particles are zero at the start and at the end. Frozen particles
+//! neither move nor count in the force criterion.
 
 use super::{EngineError, Simulation};
 use crate::geom::Vec3;
-
-/// FIRE's parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fire {
-    /// Initial timestep Δt0.
-    pub dt0: f64,
-    /// Downhill steps after a restart before Δt may grow and α shrink.
-    pub n_min: u32,
-    pub f_inc: f64,
-    pub f_dec: f64,
-    pub alpha0: f64,
-    pub f_alpha: f64,
-    pub dt_max: f64,
-}
-
-impl Fire {
-    /// The paper's parameters: N_min = 5, f_inc = 1.1, f_dec = 0.5, α0 = 0.1, f_α = 0.99,
-    /// Δt_max = 10 Δt0.
-    pub fn standard(dt0: f64) -> Fire {
-        Fire { dt0, n_min: 5, f_inc: 1.1, f_dec: 0.5, alpha0: 0.1, f_alpha: 0.99, dt_max: 10.0 * dt0 }
-    }
-
-    pub fn validate(&self) -> Result<(), EngineError> {
-        let bad = |what: &str| Err(EngineError::BadParameter(format!("FIRE {what} ({self:?})")));
-        if !(self.dt0.is_finite() && self.dt0 > 0.0) {
-            return bad("Δt0 must be positive and finite");
-        }
-        if !(self.dt_max.is_finite() && self.dt_max >= self.dt0) {
-            return bad("Δt_max must be finite and at least Δt0");
-        }
-        if !(self.f_inc >= 1.0 && self.f_inc.is_finite()) {
-            return bad("f_inc must be finite and at least 1");
-        }
-        if !(self.f_dec > 0.0 && self.f_dec < 1.0) {
-            return bad("f_dec must lie in (0, 1)");
-        }
-        if !(self.alpha0 > 0.0 && self.alpha0 < 1.0) {
-            return bad("α0 must lie in (0, 1)");
-        }
-        if !(self.f_alpha > 0.0 && self.f_alpha <= 1.0) {
-            return bad("f_α must lie in (0, 1]");
-        }
-        Ok(())
-    }
-}
 
 /// When to stop, as LAMMPS's `minimize etol ftol maxiter maxeval`, with the force criterion on
 /// the largest force on one particle. The comparisons are strict, as in LAMMPS, so a tolerance
@@ -73,12 +19,22 @@ impl Fire {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StopCriteria {
     /// Stop when `|E_k − E_{k−1}| < etol · ½(|E_k| + |E_{k−1}| + 10⁻⁸)` (LAMMPS's relative
-    /// energy change). Checked only after more than N_min downhill steps since the last
-    /// restart, where the energy is stationary only because the system stopped at a turn.
+    /// energy change). FIRE 2.0 checks it only more than `delaystep` iterations after the last
+    /// uphill one (as LAMMPS), where the energy would be stationary only because the system
+    /// stopped at a turn; overdamped relaxation every iteration.
     pub etol: f64,
     /// Stop when every mobile particle feels a force of norm < ftol.
     pub ftol: f64,
     pub max_iterations: u64,
+}
+
+impl StopCriteria {
+    pub fn validate(&self) -> Result<(), EngineError> {
+        if !(self.etol >= 0.0 && self.ftol >= 0.0) {
+            return Err(EngineError::BadParameter(format!("etol = {} and ftol = {} must be ≥ 0", self.etol, self.ftol)));
+        }
+        Ok(())
+    }
 }
 
 /// Guard of the relative energy criterion against an energy of zero, as in LAMMPS.
@@ -102,108 +58,20 @@ pub struct MinimizeReport {
     pub reason: StopReason,
 }
 
-/// What the observer of [`minimize`] sees after each iteration.
+/// What a minimiser's observer sees after each iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MinimizeStep {
     pub iteration: u64,
     pub energy: f64,
     pub max_force: f64,
-    /// `F·v ≤ 0` at the new positions: the system went past a minimum along its path and the
-    /// next iteration restarts. These are FIRE's checkpoints, where the kinetic energy is
-    /// dropped.
+    /// FIRE: the iteration began uphill (`F·v ≤ 0`, past a minimum along the path) and
+    /// restarted, dropping the velocities. Overdamped relaxation: the energy rose.
     pub uphill: bool,
     pub dt: f64,
 }
 
-/// Relaxes `sim` by FIRE until one of `stop` holds, calling `observe` after every iteration.
-/// The step counter of `sim` does not advance. Failures, non-finite energies or forces
-/// included, name the iteration (0: the evaluation at the start).
-pub fn minimize(
-    sim: &mut Simulation,
-    fire: &Fire,
-    stop: &StopCriteria,
-    mut observe: impl FnMut(&MinimizeStep),
-) -> Result<MinimizeReport, EngineError> {
-    fire.validate()?;
-    if !(stop.etol >= 0.0 && stop.ftol >= 0.0) {
-        return Err(EngineError::BadParameter(format!("etol = {} and ftol = {} must be ≥ 0", stop.etol, stop.ftol)));
-    }
-    {
-        let s = sim.state_mut();
-        for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-            if !frozen {
-                *v = Vec3::zeros();
-            }
-        }
-    }
-    let (mut energy, mut max_force) = evaluate(sim, 0)?;
-    let (mut dt, mut alpha, mut downhill_steps) = (fire.dt0, fire.alpha0, 0u32);
-    let s = sim.state();
-    let (mut power, mut v_norm, mut f_norm) = power_and_norms(&s.v, &s.f, &s.frozen);
-    let mut iteration = 0;
-    let reason = loop {
-        if max_force < stop.ftol {
-            break StopReason::ForceTolerance;
-        }
-        if iteration == stop.max_iterations {
-            break StopReason::MaxIterations;
-        }
-        iteration += 1;
-        let s = sim.state_mut();
-        if iteration > 1 {
-            if power > 0.0 {
-                let steer = alpha * v_norm / f_norm;
-                for ((v, f), &frozen) in s.v.iter_mut().zip(&s.f).zip(&s.frozen) {
-                    if !frozen {
-                        *v = *v * (1.0 - alpha) + f * steer;
-                    }
-                }
-                if downhill_steps > fire.n_min {
-                    dt = (dt * fire.f_inc).min(fire.dt_max);
-                    alpha *= fire.f_alpha;
-                }
-                downhill_steps += 1;
-            } else {
-                dt *= fire.f_dec;
-                alpha = fire.alpha0;
-                downhill_steps = 0;
-                for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-                    if !frozen {
-                        *v = Vec3::zeros();
-                    }
-                }
-            }
-        }
-        for i in 0..s.len() {
-            if !s.frozen[i] {
-                let inverse_mass = 1.0 / s.masses[s.types[i] as usize];
-                s.v[i] += s.f[i] * (dt * inverse_mass);
-                s.x[i] += s.v[i] * dt;
-            }
-        }
-        let previous = energy;
-        (energy, max_force) = evaluate(sim, iteration)?;
-        let s = sim.state();
-        (power, v_norm, f_norm) = power_and_norms(&s.v, &s.f, &s.frozen);
-        observe(&MinimizeStep { iteration, energy, max_force, uphill: power <= 0.0, dt });
-        let change = (energy - previous).abs();
-        if downhill_steps > fire.n_min
-            && change < stop.etol * 0.5 * (energy.abs() + previous.abs() + ENERGY_EPSILON)
-        {
-            break StopReason::EnergyTolerance;
-        }
-    };
-    let s = sim.state_mut();
-    for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-        if !frozen {
-            *v = Vec3::zeros();
-        }
-    }
-    Ok(MinimizeReport { iterations: iteration, energy, max_force, reason })
-}
-
 /// Energy and largest mobile force at the current positions, checked finite.
-fn evaluate(sim: &mut Simulation, iteration: u64) -> Result<(f64, f64), EngineError> {
+pub(super) fn evaluate(sim: &mut Simulation, iteration: u64) -> Result<(f64, f64), EngineError> {
     let fail = |problem: String| EngineError::Minimize { iteration, problem };
     let energy = sim.evaluate_forces().map_err(|e| fail(e.to_string()))?.energy;
     if !energy.is_finite() {
@@ -221,19 +89,6 @@ fn evaluate(sim: &mut Simulation, iteration: u64) -> Result<(f64, f64), EngineEr
         }
     }
     Ok((energy, max_force))
-}
-
-/// `F·v`, `|v|` and `|F|` over the mobile particles.
-fn power_and_norms(v: &[Vec3], f: &[Vec3], frozen: &[bool]) -> (f64, f64, f64) {
-    let (mut power, mut v2, mut f2) = (0.0, 0.0, 0.0);
-    for ((v, f), &frozen) in v.iter().zip(f).zip(frozen) {
-        if !frozen {
-            power += f.dot(v);
-            v2 += v.norm_squared();
-            f2 += f.norm_squared();
-        }
-    }
-    (power, v2.sqrt(), f2.sqrt())
 }
 
 /// Overdamped relaxation: gradient flow `dx/dt = μ F` integrated by explicit Euler,
@@ -265,9 +120,7 @@ pub fn relax_overdamped(
             flow.mobility, flow.dt
         )));
     }
-    if !(stop.etol >= 0.0 && stop.ftol >= 0.0) {
-        return Err(EngineError::BadParameter(format!("etol = {} and ftol = {} must be ≥ 0", stop.etol, stop.ftol)));
-    }
+    stop.validate()?;
     {
         let s = sim.state_mut();
         for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {

@@ -11,7 +11,8 @@ use super::spec::*;
 use super::{SceneError, SourcedScene};
 use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
-use crate::engine::minimize::{minimize, Fire, StopCriteria};
+use crate::engine::fire2::{minimize_fire2, Fire2};
+use crate::engine::minimize::StopCriteria;
 use crate::engine::walls::{freeze_wall_layers, Channel, Wall, WallLayers};
 use crate::engine::{Particle, Settings, SimBox, Simulation, State};
 use crate::kernels::dpd::{Dpd, DpdCoeffs};
@@ -616,7 +617,7 @@ fn load_and_protocol(
 }
 
 /// The hypotonic swelling of the micropipette scene (experiments.md §1: the cell is inflated
-/// from the biconcave shape, V0 raised gradually): one FIRE minimisation of the membrane alone
+/// from the biconcave shape, V0 raised gradually): one FIRE 2.0 minimisation of the membrane alone
 /// (no fluid, no pipette) per stage, its target volume raised in equal steps to
 /// `swelling` V0, with the scene's stopping criteria. The reference geometry stays the
 /// stress-free biconcave shape; returns the swollen positions (membrane ids), both networks
@@ -633,7 +634,7 @@ fn swell(
     spec: &MinimizeSpec,
 ) -> Result<Vec<Vec3>, SceneError> {
     let mut x = membrane.positions.clone();
-    let fire = Fire::standard(FIRE_DT0);
+    let fire = Fire2::lammps();
     let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations: spec.maxiter };
     for k in 1..=stages {
         let ratio = 1.0 + (swelling - 1.0) * k as f64 / stages as f64;
@@ -647,7 +648,7 @@ fn swell(
         let mut forces = MembraneForces::new(membrane, params.two(), params.one(), terms, 0).map_err(SceneError::engine)?;
         forces.set_volume_ratio(ratio).map_err(SceneError::engine)?;
         sim.add_contribution(Box::new(forces)).map_err(SceneError::engine)?;
-        minimize(&mut sim, &fire, &stop, |_| {})
+        minimize_fire2(&mut sim, &fire, FIRE_DT0, &stop, |_| {})
             .map_err(|e| SceneError::Engine(format!("swelling to V/V0 = {ratio:.3} (stage {k} of {stages}): {e}")))?;
         let s = sim.state();
         for i in 0..s.len() {
