@@ -78,7 +78,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
         io::write(&mesh, path)?;
     }
     let data = match &args.lammps_data {
-        Some(path) => Some((path, cell_data(&mesh, &report, args.model)?)),
+        Some(path) => Some((path, cell_data(&mesh, &source, &report, args.model)?)),
         None => None,
     };
     if let Some((path, text)) = &data {
@@ -106,13 +106,9 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
 
 /// The data file of a cell on `mesh`: the tank-treading scene (which holds every membrane
 /// term) on this mesh, its fluid and walls left out, in a periodic box around the cell.
-fn cell_data(mesh: &Mesh, report: &quality::QualityReport, model: CellModelArg) -> anyhow::Result<String> {
+fn cell_data(mesh: &Mesh, source: &str, report: &quality::QualityReport, model: CellModelArg) -> anyhow::Result<String> {
     use crate::lammps::deck::{Deck, DeckOptions};
     use crate::scene::{check::without_fluid, spec::CellModel, Model, SourcedScene};
-    let dir = std::env::temp_dir().join(format!("rbc-mesh-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let file = dir.join("cell.off");
-    io::write(mesh, &file)?;
     let mut sourced = SourcedScene::load("tank-treading")?;
     let margin = 8.0;
     let size = report.bounding_box_um.map(|l| l + margin);
@@ -121,16 +117,15 @@ fn cell_data(mesh: &Mesh, report: &quality::QualityReport, model: CellModelArg) 
     scene.name = "cell".into();
     scene.description = "a cell on a user mesh, written by rbc mesh".into();
     scene.cell.nv = None;
-    scene.cell.mesh = Some(file.clone());
+    // The mesh itself is handed over in memory; the path only names it.
+    scene.cell.mesh = Some(source.into());
     scene.cell.tilt = 0.0;
     scene.domain.size = size;
     if model == CellModelArg::OneComponent {
         scene.cell.model = CellModel::OneComponent;
         (scene.cell.coupling_stiffness, scene.cell.coupling_friction) = (None, None);
     }
-    let built = Model::build(&sourced);
-    let _ = std::fs::remove_dir_all(&dir);
-    let mut cell = without_fluid(&built?);
+    let mut cell = without_fluid(&Model::build_with_mesh(&sourced, mesh.clone())?);
     cell.sim_box = crate::engine::SimBox::new(crate::Vec3::zeros(), crate::Vec3::from(size), [true; 3])?;
     cell.initial.v.iter_mut().for_each(|v| *v = crate::Vec3::zeros());
     Ok(Deck::build(&cell, &DeckOptions::default())?.data)

@@ -189,7 +189,18 @@ const PIPETTE_CONTACT_RANGE_PER_RADIUS: f64 = 0.1;
 const PIPETTE_CONTACT_STIFFNESS: f64 = 5000.0;
 
 impl Model {
+    /// The model of a scene, its mesh generated (`cell.nv`) or read from `cell.mesh`.
     pub fn build(sourced: &SourcedScene) -> Result<Model, SceneError> {
+        Model::build_on(sourced, None)
+    }
+
+    /// The model of a scene whose `cell.mesh` is already in memory (µm, outward-oriented; for
+    /// example read and checked by `rbc mesh`), instead of read from its path.
+    pub fn build_with_mesh(sourced: &SourcedScene, mesh: Mesh) -> Result<Model, SceneError> {
+        Model::build_on(sourced, Some(mesh))
+    }
+
+    fn build_on(sourced: &SourcedScene, given: Option<Mesh>) -> Result<Model, SceneError> {
         let scene = &sourced.scene;
         let invalid = |field: &str, message: String| sourced.invalid(field, message);
         super::validate::check(sourced)?;
@@ -210,13 +221,15 @@ impl Model {
 
         // The cell: mesh in µm, scaled to model lengths and centred.
         let c = &scene.cell;
-        let mut mesh: Mesh = match (&c.nv, &c.mesh) {
-            (Some(nv), None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
-            (None, Some(path)) => {
+        let mut mesh: Mesh = match (&c.nv, &c.mesh, given) {
+            (None, Some(_), Some(mesh)) => mesh,
+            (Some(nv), None, None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
+            (None, Some(path), None) => {
                 let path = sourced.relative(path);
                 mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: true })
                     .map_err(|e| invalid("cell.mesh", e.to_string()))?
             }
+            (Some(_), _, Some(_)) => return Err(invalid("cell.nv", "a mesh given in memory replaces cell.mesh; cell.nv must be unset".into())),
             _ => unreachable!("validate::check requires exactly one of cell.nv and cell.mesh"),
         };
         let centroid = mesh.vertices.iter().sum::<Vec3>() / mesh.vertices.len() as f64;
