@@ -4,7 +4,7 @@
 //! viscosity (profile a parabola, two estimates of η that agree).
 
 use rbc::engine::flow::{polyfit, Profile, ReversePoiseuille};
-use rbc::engine::walls::{freeze_wall_layers, BodyForce, Channel, Slab, Wall, WallBounceBack, WallLayers};
+use rbc::engine::walls::{freeze_wall_layers, BodyForce, Channel, LayerFluid, Slab, Wall, WallBounceBack, WallLayers};
 use rbc::engine::{Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
 use rbc::Vec3;
@@ -39,7 +39,7 @@ fn bad_walls_and_forces_are_rejected() {
 
     let ch = Channel::new(&b, 2, wall(1.0, 0.0), wall(7.5, 0.0)).unwrap();
     let mut s = State::random_fluid(&b, 100, 0, vec![1.0], 1.0, 1).unwrap();
-    let layers = |thickness, density, kind| WallLayers { thickness, rc: 1.0, density, kind, seed: 1 };
+    let layers = |thickness, density, kind| WallLayers { thickness, rc: 1.0, density, kind, seed: 1, equilibrate: None };
     let mut e = |l: WallLayers| freeze_wall_layers(&mut s, &b, &ch, &l).unwrap_err().to_string();
     assert!(e(layers(0.8, 3.0, 0)).contains("thickness 0.8 must be at least the cutoff rc = 1"));
     assert!(e(layers(1.0, 3.0, 0)).contains("only 0.5 between the upper wall"));
@@ -146,7 +146,7 @@ fn couette(side: f64, equilibration: u64, steps: u64, seed: u64, flat: f64) {
 
     let b = closed_z(side, side, hi + lo);
     let ch = Channel::new(&b, 2, wall(lo, -u), wall(hi, u)).unwrap();
-    let layers = WallLayers { thickness: layer, rc: 1.0, density: 3.0, kind: 0, seed };
+    let layers = WallLayers { thickness: layer, rc: 1.0, density: 3.0, kind: 0, seed, equilibrate: None };
     let frozen = freeze_wall_layers(&mut state, &b, &ch, &layers).unwrap();
     // Both layers at exactly the fluid's density: 1.5 deep, 15 slabs of rc/10 each.
     assert_eq!(frozen, 2 * 15 * (3.0 * side * side * 0.1f64).round() as usize);
@@ -236,4 +236,36 @@ fn reverse_poiseuille_profile_is_a_parabola() {
     println!("parabola rms residual {rms:.4}, v_max {:.3}", m.v_max);
     assert!(rms < 0.05 * m.v_max, "profile is not a parabola: rms residual {rms}");
     assert!(m.eta > 0.0 && m.eta_error < 0.1 * m.eta);
+}
+
+/// A random (ideal-gas) filling frozen as wall layers lets the fluid press against the wall:
+/// about 1.5 times the bulk density within 0.1 rc of it. Layers first equilibrated as DPD fluid
+/// of their own (`LayerFluid`) carry the fluid's structure and leave 1.1–1.2 there.
+#[test]
+fn equilibrated_wall_layers_keep_the_fluid_from_piling_up_at_the_walls() {
+    let contact = |equilibrate: Option<LayerFluid>| {
+        let (side, lo, hi) = (6.0, 1.0, 7.0);
+        let b = closed_z(side, side, hi + lo);
+        let n = (3.0 * b.volume()).round() as usize;
+        let mut state = State::random_fluid(&b, n, 0, vec![1.0], 1.0, 4).unwrap();
+        let ch = Channel::new(&b, 2, wall(lo, 0.0), wall(hi, 0.0)).unwrap();
+        let layers = WallLayers { thickness: 1.0, rc: 1.0, density: 3.0, kind: 0, seed: 4, equilibrate };
+        freeze_wall_layers(&mut state, &b, &ch, &layers).unwrap();
+        let settings = Settings { dt: 0.01, seed: 4, threads: 2, ..Settings::default() };
+        let mut sim = Simulation::new(state, b, water(), settings).unwrap();
+        sim.add_boundary(Box::new(WallBounceBack::new(ch)));
+        sim.proceed(1000, 0, |_, _| {}).unwrap();
+        let (mut count, samples) = (0usize, 400);
+        for _ in 0..samples {
+            sim.proceed(5, 0, |_, _| {}).unwrap();
+            let s = sim.state();
+            count += (0..s.len()).filter(|&i| !s.frozen[i] && (s.x[i].z - lo < 0.1 || hi - s.x[i].z < 0.1)).count();
+        }
+        count as f64 / (samples as f64 * 2.0 * side * side * 0.1) / 3.0
+    };
+    let random = contact(None);
+    let equilibrated = contact(Some(LayerFluid { repulsion: 25.0, s: 1.0, kbt: 1.0 }));
+    println!("contact density / bulk: random layers {random:.3}, equilibrated {equilibrated:.3}");
+    assert!(random > 1.35, "random layers: {random}");
+    assert!(equilibrated > 1.0 && equilibrated < 1.25, "equilibrated layers: {equilibrated}");
 }

@@ -21,9 +21,10 @@
 use super::boxes::SimBox;
 use super::simulation::{Boundary, Contribution, ForceContext};
 use super::state::{Particle, State};
-use rand::{rngs::StdRng, Rng, SeedableRng};
-use super::EngineError;
+use super::{EngineError, Settings, Simulation};
 use crate::geom::Vec3;
+use crate::kernels::dpd::{Dpd, DpdCoeffs};
+use rand::{rngs::StdRng, Rng, SeedableRng};
 pub use crate::kernels::bounce::Wall;
 use crate::kernels::bounce::{wall_beyond, wall_bounce, Bounced, WallFault};
 use crate::kernels::Tally;
@@ -114,12 +115,31 @@ pub struct WallLayers {
     pub kind: u32,
     /// Seed of the particles added to or dropped from a layer.
     pub seed: u64,
+    /// Give each layer the structure of the equilibrated fluid first (for a random filling).
+    pub equilibrate: Option<LayerFluid>,
 }
+
+/// The fluid whose structure the wall layers take on: DPD repulsion `a` and weight exponent
+/// `s` at `kBT` (the structure depends on `a/kBT`, ρ, rc and s only, so the equilibration
+/// runs with the friction and timestep of standard DPD water, γ = 4.5 and Δt = 0.01 in units
+/// of `rc √(m/kBT)`, for 3 of those time units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LayerFluid {
+    pub repulsion: f64,
+    pub s: f64,
+    pub kbt: f64,
+}
+
+/// Steps of [`LayerFluid`]'s equilibration.
+const LAYER_EQUILIBRATION_STEPS: u64 = 300;
 
 /// Turns everything beyond each wall of `channel` into its frozen wall layer: every particle
 /// there is frozen, given the wall's velocity and the type `layers.kind`; the particles
-/// between the walls are left as they are. Meant for a fluid filling the box (equilibrated or
-/// not), so that the layers carry the fluid's structure.
+/// between the walls are left as they are. Meant for a fluid filling the box, so that the
+/// layers carry the fluid's structure: an equilibrated one as it is, a random one after
+/// `layers.equilibrate` ran each layer on its own as DPD fluid in a periodic slab (a random,
+/// ideal-gas layer lets the fluid press 40 % denser than the bulk against the wall, within
+/// 0.1 rc of it; an equilibrated one about 10 %).
 ///
 /// Each layer is then set to exactly the fluid's density, slab by slab (slabs at most rc/10
 /// thick, surplus particles dropped and missing ones added at random places, by `layers.seed`).
@@ -134,7 +154,7 @@ pub struct WallLayers {
 /// number of wall particles.
 pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel, layers: &WallLayers) -> Result<usize, EngineError> {
     let a = channel.axis;
-    let WallLayers { thickness, rc, density, kind, seed } = *layers;
+    let WallLayers { thickness, rc, density, kind, seed, equilibrate } = *layers;
     if !(thickness.is_finite() && rc.is_finite() && thickness >= rc) {
         return Err(EngineError::BadParameter(format!(
             "wall layers: thickness {thickness} must be at least the cutoff rc = {rc}"
@@ -165,6 +185,12 @@ pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel
         }
     }
 
+    if let Some(fluid) = equilibrate {
+        for ((_, from, to), wall) in room.into_iter().zip([channel.lo, channel.hi]) {
+            let members: Vec<usize> = (0..state.len()).filter(|&i| channel.wall_beyond(state.x[i][a]) == Some(wall)).collect();
+            equilibrate_layer(state, sim_box, a, (from, to), &members, rc, &fluid, seed)?;
+        }
+    }
     let cross_section = sim_box.volume() / sim_box.len()[a];
     let mut rng = StdRng::seed_from_u64(seed);
     let mut keep = vec![true; state.len()];
@@ -202,6 +228,50 @@ pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel
         next_id = next_id.checked_add(1).ok_or_else(|| EngineError::BadParameter("wall layers: ids overflow u32".into()))?;
     }
     Ok(state.frozen.iter().zip(&state.x).filter(|(f, x)| **f && channel.wall_beyond(x[a]).is_some()).count())
+}
+
+/// Runs the particles `members` of one wall layer, `extent` along `axis`, as a DPD fluid of
+/// their own in the periodic slab that layer fills ([`LayerFluid`]), and puts them where they
+/// end up (velocities untouched).
+#[allow(clippy::too_many_arguments)]
+fn equilibrate_layer(
+    state: &mut State,
+    sim_box: &SimBox,
+    axis: usize,
+    (from, to): (f64, f64),
+    members: &[usize],
+    rc: f64,
+    fluid: &LayerFluid,
+    seed: u64,
+) -> Result<(), EngineError> {
+    if members.is_empty() {
+        return Ok(());
+    }
+    if let Some(d) = (0..3).find(|&d| d != axis && !sim_box.periodic()[d]) {
+        return Err(EngineError::BadParameter(format!(
+            "wall layers: equilibrating a layer needs the box periodic along {}, the wall's other directions",
+            AXES[d]
+        )));
+    }
+    let mass = state.masses[state.types[members[0]] as usize];
+    let tau = rc * (mass / fluid.kbt).sqrt();
+    let coeffs = DpdCoeffs { a: fluid.repulsion, gamma: 4.5 * mass / tau, rc, s: fluid.s };
+    let dpd = Dpd::new(fluid.kbt, 1, &[(0, 0, coeffs)]).map_err(|e| EngineError::BadParameter(format!("wall layers: {e}")))?;
+    let (mut lo, mut hi) = (sim_box.lo(), sim_box.hi());
+    (lo[axis], hi[axis]) = (from, to);
+    let slab = SimBox::new(lo, hi, [true; 3])?;
+    let mut layer = State::new(vec![mass]);
+    for (id, &i) in members.iter().enumerate() {
+        layer.push(Particle { x: state.x[i], v: Vec3::zeros(), kind: 0, id: id as u32, molecule: 0, frozen: false });
+    }
+    let settings = Settings { dt: 0.01 * tau, seed: seed as u32, ..Settings::default() };
+    let mut sim = Simulation::new(layer, slab, dpd, settings)?;
+    sim.proceed(LAYER_EQUILIBRATION_STEPS, 0, |_, _| {})?;
+    let s = sim.state();
+    for k in 0..s.len() {
+        state.x[members[s.ids[k] as usize]] = slab.wrap(&s.x[k]).0;
+    }
+    Ok(())
 }
 
 /// Bounce-back off the two walls of a [`Channel`] for every mobile particle, and the motion of

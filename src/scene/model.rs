@@ -13,7 +13,7 @@ use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
 use crate::engine::fire2::{minimize_fire2, Fire2};
 use crate::engine::minimize::StopCriteria;
-use crate::engine::walls::{freeze_wall_layers, Channel, Wall, WallLayers};
+use crate::engine::walls::{freeze_wall_layers, Channel, LayerFluid, Wall, WallLayers};
 use crate::engine::{Particle, Settings, SimBox, Simulation, State};
 use crate::kernels::dpd::{Dpd, DpdCoeffs};
 use crate::mesh::{generate, io as mesh_io, Mesh};
@@ -410,6 +410,8 @@ impl Model {
                 density: f.density,
                 kind: types::WALL,
                 seed: scene.seed as u64 + 2,
+                // The fill is random: give the layers the fluid's structure.
+                equilibrate: Some(LayerFluid { repulsion: f.repulsion, s: f.s, kbt }),
             };
             freeze_wall_layers(&mut initial, &sim_box, &channel, &layers).map_err(SceneError::engine)?;
             // Layers lose and gain particles: fluid and wall ids follow the membrane's again.
