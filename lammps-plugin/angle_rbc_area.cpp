@@ -12,6 +12,7 @@
 #include "update.h"
 
 #include <cmath>
+#include <cstring>
 
 using namespace LAMMPS_NS;
 
@@ -20,6 +21,8 @@ namespace {
 // fix ID all property/atom d2_rbc_xref 3 ghost yes
 const char *const XREF = "rbc_xref";
 constexpr size_t MESSAGE_CAPACITY = 1024;
+// The keyword of the form with one C per triangle: angle_coeff N kl prestress f T
+const char *const PRESTRESS = "prestress";
 }    // namespace
 
 AngleRBCArea::AngleRBCArea(LAMMPS *lmp) :
@@ -48,7 +51,7 @@ void AngleRBCArea::allocate()
   memory->create(setflag, np1, "angle:setflag");
   for (int i = 0; i < np1; i++) {
     setflag[i] = 0;
-    coeffs[i] = RbcAreaCoeff{0.0, 0.0};
+    coeffs[i] = RbcAreaCoeff{0.0, 0.0, 0.0, 0.0, 0.0};
   }
 }
 
@@ -100,18 +103,26 @@ void AngleRBCArea::compute(int eflag, int vflag)
   }
 }
 
-/* angle_coeff N kl C */
+/* angle_coeff N kl C                (one C for every triangle of the type)
+   angle_coeff N kl prestress f T    (one C per triangle, from its reference shape) */
 
 void AngleRBCArea::coeff(int narg, char **arg)
 {
-  if (narg != 3)
-    error->all(FLERR, "Angle style rbc/area: angle_coeff needs 3 arguments (type kl C), got {}", narg);
+  const bool prestress = narg >= 3 && strcmp(arg[2], PRESTRESS) == 0;
+  if (narg != (prestress ? 5 : 3))
+    error->all(FLERR,
+               "Angle style rbc/area: angle_coeff needs 'type kl C' or 'type kl {} f T', got {} "
+               "arguments",
+               PRESTRESS, narg);
   if (!allocated) allocate();
 
   int ilo, ihi;
   utils::bounds(FLERR, arg[0], 1, atom->nangletypes, ilo, ihi, error);
-  const RbcAreaCoeff c{utils::numeric(FLERR, arg[1], false, lmp),
-                       utils::numeric(FLERR, arg[2], false, lmp)};
+  const double kl = utils::numeric(FLERR, arg[1], false, lmp);
+  const RbcAreaCoeff c = prestress
+      ? RbcAreaCoeff{kl, 0.0, 1.0, utils::numeric(FLERR, arg[3], false, lmp),
+                     utils::numeric(FLERR, arg[4], false, lmp)}
+      : RbcAreaCoeff{kl, utils::numeric(FLERR, arg[2], false, lmp), 0.0, 0.0, 0.0};
   char message[MESSAGE_CAPACITY];
   if (rbc_angle_area_check_coeff(&c, message, sizeof(message)) != RBC_OK)
     error->all(FLERR, "{} (angle_coeff {})", message, arg[0]);
@@ -159,7 +170,7 @@ void AngleRBCArea::read_restart(FILE *fp)
   allocate();
   const int n = atom->nangletypes;
   if (comm->me == 0) utils::sfread(FLERR, &coeffs[1], sizeof(RbcAreaCoeff), n, fp, nullptr, error);
-  MPI_Bcast(&coeffs[1], 2 * n, MPI_DOUBLE, 0, world);
+  MPI_Bcast(&coeffs[1], 5 * n, MPI_DOUBLE, 0, world);
   for (int i = 1; i <= n; i++) setflag[i] = 1;
 }
 
@@ -167,8 +178,13 @@ void AngleRBCArea::read_restart(FILE *fp)
 
 void AngleRBCArea::write_data(FILE *fp)
 {
-  for (int i = 1; i <= atom->nangletypes; i++)
-    utils::print(fp, "{} {} {}\n", i, coeffs[i].kl, coeffs[i].c);
+  for (int i = 1; i <= atom->nangletypes; i++) {
+    const RbcAreaCoeff &c = coeffs[i];
+    if (c.prestress != 0.0)
+      utils::print(fp, "{} {} {} {} {}\n", i, c.kl, PRESTRESS, c.f, c.tension);
+    else
+      utils::print(fp, "{} {} {}\n", i, c.kl, c.c);
+  }
 }
 
 /* The energy of one triangle (used by compute angle/local), positions minimum-imaged about i2. */

@@ -1,5 +1,6 @@
 /* angle_style rbc/area: one "angle" per triangle (atoms in outward order) with the local area
- * term kl (A - A0)^2 / (2 A0) of the bilayer and the C/A repulsion of the prestressed cytoskeleton.
+ * term kl (A - A0)^2 / (2 A0) of the bilayer and the C/A repulsion of the prestressed cytoskeleton
+ * (C per type, or per triangle from its reference shape: angle_coeff N kl prestress f T).
  * Thin glue: LAMMPS bookkeeping here, the physics in the Rust kernels (src/lammps/angle_area.rs,
  * src/kernels/{area,repulsion}.rs). Documentation: docs/styles/angle_rbc_area.md. */
 

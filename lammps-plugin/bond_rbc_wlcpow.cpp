@@ -11,6 +11,7 @@
 #include "update.h"
 
 #include <cmath>
+#include <cstring>
 
 using namespace LAMMPS_NS;
 
@@ -19,6 +20,10 @@ namespace {
 // fix ID all property/atom d2_rbc_xref 3 ghost yes
 const char *const XREF = "rbc_xref";
 constexpr size_t MESSAGE_CAPACITY = 1024;
+// The exponent of a type without the POW term: `none` in bond_coeff and data files
+// (NO_POW of src/lammps/bond_wlcpow.rs).
+constexpr double NO_POW = 0.0;
+const char *const NO_POW_WORD = "none";
 }    // namespace
 
 BondRBCWLCPow::BondRBCWLCPow(LAMMPS *lmp) :
@@ -110,22 +115,38 @@ void BondRBCWLCPow::compute(int eflag, int vflag)
   }
 }
 
-/* bond_coeff N kBT p x0 n */
+/* bond_coeff N kBT p x0 n     (WLC + POW)
+   bond_coeff N kBT p x0 none  (WLC only) */
 
 void BondRBCWLCPow::coeff(int narg, char **arg)
 {
   if (narg != 5)
-    error->all(FLERR, "Bond style rbc/wlcpow: bond_coeff needs 5 arguments (type kBT p x0 n), got {}",
+    error->all(FLERR,
+               "Bond style rbc/wlcpow: bond_coeff needs 5 arguments (type kBT p x0 n, or type kBT "
+               "p x0 none), got {}",
                narg);
   if (!allocated) allocate();
 
   int ilo, ihi;
   utils::bounds(FLERR, arg[0], 1, atom->nbondtypes, ilo, ihi, error);
 
+  double n = NO_POW;
+  if (strcmp(arg[4], NO_POW_WORD) != 0) {
+    if (!utils::is_double(arg[4]))
+      error->all(FLERR,
+                 "Bond style rbc/wlcpow: the repulsion exponent n must be an integer or '{}', got "
+                 "'{}' (bond_coeff {})",
+                 NO_POW_WORD, arg[4], arg[0]);
+    n = utils::numeric(FLERR, arg[4], false, lmp);
+    if (n == NO_POW)
+      error->all(FLERR,
+                 "Bond style rbc/wlcpow: repulsion exponent n = 0; write '{}' for springs without "
+                 "the POW term (bond_coeff {})",
+                 NO_POW_WORD, arg[0]);
+  }
   const RbcWlcPowCoeff c{utils::numeric(FLERR, arg[1], false, lmp),
                          utils::numeric(FLERR, arg[2], false, lmp),
-                         utils::numeric(FLERR, arg[3], false, lmp),
-                         utils::numeric(FLERR, arg[4], false, lmp)};
+                         utils::numeric(FLERR, arg[3], false, lmp), n};
   char message[MESSAGE_CAPACITY];
   if (rbc_bond_wlcpow_check_coeff(&c, message, sizeof(message)) != RBC_OK)
     error->all(FLERR, "{} (bond_coeff {})", message, arg[0]);
@@ -199,8 +220,13 @@ void BondRBCWLCPow::read_restart(FILE *fp)
 
 void BondRBCWLCPow::write_data(FILE *fp)
 {
-  for (int i = 1; i <= atom->nbondtypes; i++)
-    utils::print(fp, "{} {} {} {} {}\n", i, coeffs[i].kbt, coeffs[i].p, coeffs[i].x0, coeffs[i].n);
+  for (int i = 1; i <= atom->nbondtypes; i++) {
+    const RbcWlcPowCoeff &c = coeffs[i];
+    if (c.n == NO_POW)
+      utils::print(fp, "{} {} {} {} {}\n", i, c.kbt, c.p, c.x0, NO_POW_WORD);
+    else
+      utils::print(fp, "{} {} {} {} {}\n", i, c.kbt, c.p, c.x0, c.n);
+  }
 }
 
 double BondRBCWLCPow::single(int type, double rsq, int i, int j, double &fforce)

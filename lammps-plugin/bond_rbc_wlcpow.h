@@ -1,4 +1,5 @@
-/* bond_style rbc/wlcpow: the WLC+POW cytoskeleton spring of the rbc model.
+/* bond_style rbc/wlcpow: the WLC+POW cytoskeleton spring of the rbc model (or the WLC spring
+ * alone, `bond_coeff N kBT p x0 none`, for the prestressed network).
  * Thin glue: LAMMPS bookkeeping here, the force law in the Rust kernel (src/lammps/bond_wlcpow.rs,
  * src/kernels/spring.rs). Documentation: docs/styles/bond_rbc_wlcpow.md. */
 

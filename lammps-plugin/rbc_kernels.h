@@ -22,7 +22,7 @@ enum { RBC_OK = 0, RBC_ERROR = 1 };
 
 /* src/lammps/bond_wlcpow.rs: bond_style rbc/wlcpow. */
 struct RbcWlcPowCoeff {
-  double kbt, p, x0, n; /* bond_coeff order */
+  double kbt, p, x0, n; /* bond_coeff order; n = 0 for `none` (no POW term) */
 };
 
 struct RbcBondWlcPowArgs {
@@ -152,7 +152,9 @@ int rbc_dihedral_bending_check_fold_limit(double fold_limit, char *message, size
 
 /* angle_style rbc/area. */
 struct RbcAreaCoeff {
-  double kl, c; /* angle_coeff order */
+  double kl, c;       /* angle_coeff N kl C */
+  double prestress;   /* 1: angle_coeff N kl prestress f T (c = 0), 0: the form above */
+  double f, tension;  /* prestress form: springs' rest tension, prestress T */
 };
 
 struct RbcAngleAreaArgs {
@@ -228,7 +230,7 @@ int rbc_bond_visc_check_coeff(const RbcViscCoeff *coeff, char *message, size_t c
 }
 
 static_assert(sizeof(RbcBendingCoeff) == 2 * sizeof(double), "RbcBendingCoeff layout");
-static_assert(sizeof(RbcAreaCoeff) == 2 * sizeof(double), "RbcAreaCoeff layout");
+static_assert(sizeof(RbcAreaCoeff) == 5 * sizeof(double), "RbcAreaCoeff layout");
 static_assert(sizeof(RbcViscCoeff) == 3 * sizeof(double), "RbcViscCoeff layout");
 /* The same sizes are asserted on the Rust side; a field added on one side only trips one of them. */
 static_assert(sizeof(RbcDihedralBendingArgs) == 88, "RbcDihedralBendingArgs layout");

@@ -6,34 +6,99 @@
 //! Each triangle's rest area `A0` is the area of its reference triangle, from the per-atom
 //! reference positions `rbc_xref` of its three atoms (as `l0` for `bond_style rbc/wlcpow`).
 //! A type uses either term or both: bilayer triangles `kl > 0, C = 0`, cytoskeleton triangles of
-//! the prestressed variant `kl = 0, C > 0`.
+//! the prestressed variant `kl = 0` with `C > 0`, either one C for the whole type
+//! (`angle_coeff N kl C`) or, as the model has it, one per triangle from its reference shape and
+//! the prestress (`angle_coeff N kl prestress f T`, [`triangle_repulsion_constant`], the function
+//! the native engine's `SpringNetwork::repulsion_constant` uses).
 
 use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::{triangle_area, Vec3};
 use crate::kernels::area::{local_triangle, LocalArea};
 use crate::kernels::repulsion;
+use crate::model::params::triangle_repulsion_constant;
 use std::ffi::c_char;
 
 const STYLE: &str = "Angle style rbc/area";
 
-/// The coefficients of one angle type, in `angle_coeff` order: `angle_coeff N kl C`.
+/// The coefficients of one angle type, in `angle_coeff` order: `angle_coeff N kl C` or
+/// `angle_coeff N kl prestress f T`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AreaCoeff {
     /// Local area stiffness kl (energy / area), `>= 0`.
     pub kl: f64,
-    /// Repulsion coefficient C of `C/A` (energy × area), `>= 0`.
+    /// Repulsion coefficient C of `C/A` (energy × area), `>= 0`, the same for every triangle of
+    /// the type; 0 in the prestress form.
     pub c: f64,
+    /// 1 in the prestress form (C per triangle from `f` and `tension`), 0 in the `kl C` form;
+    /// a double so that all coefficients travel as one array of doubles (restart files, MPI).
+    pub prestress: f64,
+    /// Prestress form: the tension f of every WLC spring at its stress-free length (force), > 0.
+    pub f: f64,
+    /// Prestress form: the mean isotropic tension T̄ of each triangle at its reference shape
+    /// (force / distance; negative is compressive).
+    pub tension: f64,
 }
 
+// Mirrors the static_assert in lammps-plugin/rbc_kernels.h.
+const _: () = assert!(std::mem::size_of::<AreaCoeff>() == 40);
+
 impl AreaCoeff {
+    /// The `angle_coeff N kl C` form.
+    pub fn uniform(kl: f64, c: f64) -> AreaCoeff {
+        AreaCoeff { kl, c, prestress: 0.0, f: 0.0, tension: 0.0 }
+    }
+
+    /// The `angle_coeff N kl prestress f T` form.
+    pub fn prestressed(kl: f64, f: f64, tension: f64) -> AreaCoeff {
+        AreaCoeff { kl, c: 0.0, prestress: 1.0, f, tension }
+    }
+
+    fn is_prestressed(&self) -> bool {
+        self.prestress == 1.0
+    }
+
     /// Checks the coefficients a user gave with `angle_coeff` (or a data or restart file).
     pub fn validate(&self) -> Result<LocalArea, String> {
-        let c = self.c;
-        if !(c.is_finite() && c >= 0.0) {
-            return Err(format!("C = {c} must be finite and >= 0"));
+        let AreaCoeff { c, prestress, f, tension, .. } = *self;
+        if prestress == 1.0 {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(format!("prestress form: the springs' rest tension f = {f} must be a positive force"));
+            }
+            if !tension.is_finite() {
+                return Err(format!("prestress form: the prestress T = {tension} must be finite"));
+            }
+            if c != 0.0 {
+                return Err(format!("prestress form with C = {c}: C comes from f and T (internal error)"));
+            }
+        } else if prestress == 0.0 {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(format!("C = {c} must be finite and >= 0"));
+            }
+            if f != 0.0 || tension != 0.0 {
+                return Err(format!("f = {f} and T = {tension} belong to the prestress form (internal error)"));
+            }
+        } else {
+            return Err(format!("form flag {prestress} is neither 0 (kl C) nor 1 (kl prestress f T) (internal error)"));
         }
         LocalArea::new(self.kl).map_err(|e| e.to_string())
+    }
+
+    /// C of the `C/A` term of one triangle with reference triangle `xref`: the type's C, or in
+    /// the prestress form `C = A0 (f P0/4 - T A0)` with `P0`, `A0` the reference perimeter and
+    /// area (`0 + |X1-X0| + |X2-X1| + |X0-X2|`, the order in which the native engine adds the
+    /// edges' l0).
+    pub fn repulsion_constant(&self, xref: &[Vec3; 3], atoms: &[usize; 3]) -> Result<f64, AngleFault> {
+        if !self.is_prestressed() {
+            return Ok(self.c);
+        }
+        let area0 = triangle_area(&xref[0], &xref[1], &xref[2]);
+        if !(area0.is_finite() && area0 > 0.0) {
+            return Err(AngleFault::BadReference { atoms: *atoms, area0 });
+        }
+        let perimeter0 = (0..3).fold(0.0, |sum, k| sum + (xref[(k + 1) % 3] - xref[k]).norm());
+        triangle_repulsion_constant(self.f, self.tension, perimeter0, area0)
+            .map_err(|e| AngleFault::RepulsionNotPositive { atoms: *atoms, why: e.to_string() })
     }
 }
 
@@ -46,6 +111,9 @@ pub enum AngleFault {
     BadReference { atoms: [usize; 3], area0: f64 },
     /// A coefficient the kernel refused (checked in `angle_coeff` already, so a bug).
     BadCoeff { angle_type: usize, why: String },
+    /// The prestress form gives the triangle no positive C: its reference shape and the
+    /// prestress would make C/A attractive.
+    RepulsionNotPositive { atoms: [usize; 3], why: String },
     /// An angle-list entry that points outside the atom arrays or the angle types (a bug).
     BadEntry { angle: usize, entry: [i32; 4] },
 }
@@ -70,6 +138,11 @@ impl AngleFault {
                 ids(atoms)
             ),
             AngleFault::BadCoeff { angle_type, why } => format!("{STYLE}: angle type {angle_type}: {why}"),
+            AngleFault::RepulsionNotPositive { atoms, why } => format!(
+                "{STYLE}: on step {step} the triangle of atoms {} gets no positive C from its \
+                 reference shape (angle_coeff ... prestress f T): {why}; lower the prestress T",
+                ids(atoms)
+            ),
             AngleFault::BadEntry { angle, entry } => format!(
                 "{STYLE}: angle list entry {angle} {entry:?} points outside the atom arrays or the \
                  angle types (internal error)"
@@ -94,8 +167,9 @@ pub fn triangle(coeff: &AreaCoeff, law: &LocalArea, x: &[Vec3; 3], xref: &[Vec3;
         energy += e;
         forces = fe;
     }
-    if coeff.c > 0.0 {
-        let (e, fe) = repulsion::triangle(coeff.c, x).ok_or_else(|| collapsed(triangle_area(&xref[0], &xref[1], &xref[2])))?;
+    let c = coeff.repulsion_constant(xref, atoms)?;
+    if c > 0.0 {
+        let (e, fe) = repulsion::triangle(c, x).ok_or_else(|| collapsed(triangle_area(&xref[0], &xref[1], &xref[2])))?;
         energy += e;
         for (f, g) in forces.iter_mut().zip(fe) {
             *f += g;
@@ -274,7 +348,7 @@ mod tests {
     }
 
     fn coeffs() -> [AreaCoeff; 3] {
-        [AreaCoeff { kl: 0.0, c: 0.0 }, AreaCoeff { kl: 50.0, c: 0.0 }, AreaCoeff { kl: 20.0, c: 0.7 }]
+        [AreaCoeff::uniform(0.0, 0.0), AreaCoeff::uniform(50.0, 0.0), AreaCoeff::uniform(20.0, 0.7)]
     }
 
     /// The list driver adds what the kernels' array drivers add: the local term with A0 from the
@@ -331,14 +405,56 @@ mod tests {
         let fault = compute(&[[0, 1, 3, 1]], &coeffs(), &x, &zeros, &mut f, 5, true, None).unwrap_err();
         assert!(matches!(fault, AngleFault::BadReference { area0, .. } if area0 == 0.0));
         // C/A alone needs no reference.
-        let only_c = [coeffs()[0], AreaCoeff { kl: 0.0, c: 1.0 }];
+        let only_c = [coeffs()[0], AreaCoeff::uniform(0.0, 1.0)];
         compute(&[[0, 1, 3, 1]], &only_c, &x, &zeros, &mut f, 5, true, None).unwrap();
     }
 
     #[test]
     fn coefficients_are_checked() {
-        assert!(AreaCoeff { kl: 5000.0, c: 0.0 }.validate().is_ok());
-        for bad in [AreaCoeff { kl: -1.0, c: 0.0 }, AreaCoeff { kl: 1.0, c: -0.5 }, AreaCoeff { kl: f64::NAN, c: 0.0 }, AreaCoeff { kl: 1.0, c: f64::INFINITY }] {
+        assert!(AreaCoeff::uniform(5000.0, 0.0).validate().is_ok());
+        for bad in [AreaCoeff::uniform(-1.0, 0.0), AreaCoeff::uniform(1.0, -0.5), AreaCoeff::uniform(f64::NAN, 0.0), AreaCoeff::uniform(1.0, f64::INFINITY)] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+
+    /// The prestress form gives each triangle the C of the native engine's network law, from
+    /// the triangle's own reference shape; equal-shaped triangles share it, others do not.
+    #[test]
+    fn prestress_form_takes_c_per_triangle_from_the_network_law() {
+        use crate::model::params::SpringNetwork;
+        let network = SpringNetwork::prestressed(0.1, 0.5, -0.2, 1.0, 1.0 / 2.2, 2).unwrap();
+        let coeff = AreaCoeff::prestressed(0.0, network.rest_wlc_tension(), -0.2);
+        coeff.validate().unwrap();
+        let (list, _, xref) = triangles();
+        for entry in &list {
+            let atoms = [entry[0], entry[1], entry[2]].map(|i| i as usize);
+            let r = atoms.map(|i| xref[i]);
+            let p0 = (r[1] - r[0]).norm() + (r[2] - r[1]).norm() + (r[0] - r[2]).norm();
+            let want = network.repulsion_constant(p0, triangle_area(&r[0], &r[1], &r[2])).unwrap();
+            assert_eq!(coeff.repulsion_constant(&r, &atoms).unwrap(), want);
+        }
+        let cs: Vec<f64> = list.iter().map(|e| coeff.repulsion_constant(&[0, 1, 2].map(|k| xref[e[k] as usize]), &[0; 3]).unwrap()).collect();
+        assert!(cs.windows(2).all(|w| w[0] != w[1]), "{cs:?}");
+    }
+
+    #[test]
+    fn prestress_form_refuses_a_non_positive_c_and_bad_coefficients() {
+        let (list, x, xref) = triangles();
+        // T far above the WLC tension f P/(4 A): C < 0 for every triangle.
+        let coeffs = [AreaCoeff::uniform(0.0, 0.0), AreaCoeff::prestressed(0.0, 1.0, 1e6)];
+        let mut f = vec![Vec3::zeros(); x.len()];
+        let fault = compute(&list[..1], &coeffs, &x, &xref, &mut f, x.len(), true, None).unwrap_err();
+        let msg = fault.describe(|i| 100 + i as i64, 3);
+        assert!(msg.contains("atoms 100 101 102") && msg.contains("no positive C"), "{msg}");
+        for bad in [
+            AreaCoeff::prestressed(0.0, 0.0, -1.0),
+            AreaCoeff::prestressed(0.0, -1.0, -1.0),
+            AreaCoeff::prestressed(0.0, 1.0, f64::NAN),
+            AreaCoeff::prestressed(-1.0, 1.0, 0.0),
+            AreaCoeff { c: 1.0, ..AreaCoeff::prestressed(0.0, 1.0, 0.0) },
+            AreaCoeff { prestress: 0.5, ..AreaCoeff::prestressed(0.0, 1.0, 0.0) },
+            AreaCoeff { f: 1.0, ..AreaCoeff::uniform(0.0, 1.0) },
+        ] {
             assert!(bad.validate().is_err(), "{bad:?}");
         }
     }

@@ -3,7 +3,9 @@
 //!
 //! Each spring's stress-free length is `l0 = |X_j - X_i|`, the distance of its two atoms'
 //! reference positions `X` (the per-atom custom array `rbc_xref`, see docs/lammps.md); its
-//! contour length is `lm = l0 / x0` and its repulsion `kp` makes it force-free at `l0`.
+//! contour length is `lm = l0 / x0` and its repulsion `kp` makes it force-free at `l0`. A type
+//! may leave the repulsion out (`n = none`): WLC springs only, as in the prestressed network,
+//! whose `C/A` term (`angle_style rbc/area`) takes the repulsion's place.
 
 use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::Vec3;
@@ -15,6 +17,9 @@ use std::ffi::c_char;
 /// `n as i32` exact and `l^n` finite for lengths of order one.
 const MAX_EXPONENT: f64 = 64.0;
 
+/// `n` of a type without the POW term (`bond_coeff N kBT p x0 none`).
+pub const NO_POW: f64 = 0.0;
+
 /// The coefficients of one bond type, in `bond_coeff` order: `bond_coeff N kBT p x0 n`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,19 +30,32 @@ pub struct WlcPowCoeff {
     pub p: f64,
     /// Stress-free length over contour length, `x0 = l0 / lm`, in (0, 1).
     pub x0: f64,
-    /// Exponent n of the repulsion: an integer >= 2 (the kernel's `WlcPow::n`), held as a
-    /// double so that all coefficients travel as one array of doubles (restart files, MPI).
+    /// Exponent n of the repulsion: an integer >= 2 (the kernel's `WlcPow::n`), or [`NO_POW`]
+    /// for WLC springs only; held as a double so that all coefficients travel as one array of
+    /// doubles (restart files, MPI).
     pub n: f64,
 }
 
 impl WlcPowCoeff {
-    pub fn law(&self) -> WlcPow {
-        WlcPow { kbt: self.kbt, p: self.p, n: self.n as i32 }
+    /// Whether the springs of this type carry the POW repulsion.
+    pub fn has_pow(&self) -> bool {
+        self.n != NO_POW
     }
 
-    /// The spring that is force-free at its stress-free length `l0`.
+    pub fn law(&self) -> WlcPow {
+        // Without the POW term kp = 0 and the exponent adds exactly nothing; 2 keeps the law valid.
+        let n = if self.has_pow() { self.n as i32 } else { 2 };
+        WlcPow { kbt: self.kbt, p: self.p, n }
+    }
+
+    /// The spring of stress-free length `l0`: force-free there with the POW term; without it,
+    /// the same contour length `lm = l0/x0` and `kp = 0` (pulling with the WLC tension at `l0`).
     pub fn rest(&self, l0: f64) -> SpringRest {
-        SpringRest::stress_free(&self.law(), l0, self.x0)
+        if self.has_pow() {
+            SpringRest::stress_free(&self.law(), l0, self.x0)
+        } else {
+            SpringRest { l_max: l0 / self.x0, kp: 0.0 }
+        }
     }
 
     /// Checks the coefficients a user gave with `bond_coeff` (or a data or restart file).
@@ -52,8 +70,8 @@ impl WlcPowCoeff {
         if !(x0 > 0.0 && x0 < 1.0) {
             return Err(format!("x0 = l0/lm = {x0} must lie strictly between 0 and 1"));
         }
-        if !(n.fract() == 0.0 && (2.0..=MAX_EXPONENT).contains(&n)) {
-            return Err(format!("repulsion exponent n = {n} must be an integer from 2 to {MAX_EXPONENT}"));
+        if n != NO_POW && !(n.fract() == 0.0 && (2.0..=MAX_EXPONENT).contains(&n)) {
+            return Err(format!("repulsion exponent n = {n} must be an integer from 2 to {MAX_EXPONENT}, or none"));
         }
         Ok(())
     }
@@ -363,6 +381,20 @@ mod tests {
         assert!(matches!(fault, BondFault::BadReference { l0, .. } if l0 == 0.0));
         let bad_type = compute(&[[0, 1, 2]], &[coeff(), coeff()], &x, &x, &mut f, 2, true, None).unwrap_err();
         assert!(matches!(bad_type, BondFault::BadEntry { .. }));
+    }
+
+    /// Without the POW term a spring pulls with the WLC tension alone: the kernel's force with
+    /// kp = 0, and at its l0 exactly (kBT/p) W(x0).
+    #[test]
+    fn no_pow_is_the_wlc_spring_alone() {
+        let c = WlcPowCoeff { n: NO_POW, ..coeff() };
+        c.validate().unwrap();
+        assert_eq!(c.rest(1.3), SpringRest { l_max: 1.3 / c.x0, kp: 0.0 });
+        let xref = vec![Vec3::zeros(), Vec3::new(1.3, 0.0, 0.0)];
+        let mut f = vec![Vec3::zeros(); 2];
+        compute(&[[0, 1, 1]], &[c, c], &xref, &xref, &mut f, 2, true, None).unwrap();
+        let f0 = c.law().wlc_tension(c.x0);
+        assert!(f0 > 0.0 && (f[0].x - f0).abs() <= 1e-14 * f0 && f[1].x == -f[0].x, "{f:?} vs tension {f0}");
     }
 
     #[test]

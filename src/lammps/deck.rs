@@ -7,7 +7,8 @@
 //!
 //! | term | style |
 //! |---|---|
-//! | springs | `bond_style rbc/wlcpow` on the cytoskeleton edges (or the one-component network) |
+//! | springs | `bond_style rbc/wlcpow` on the cytoskeleton edges (or the one-component network); WLC only (`n = none`) for the prestressed network |
+//! | C/A repulsion (prestressed network) | `angle_style rbc/area` on the cytoskeleton triangles (angle type 2), C per triangle (`prestress f T`) |
 //! | viscosity | `bond_style rbc/visc` on the edges of every network (`hybrid` with springs) |
 //! | bending | `dihedral_style rbc/bending` on the bilayer hinges |
 //! | local area | `angle_style rbc/area` on the bilayer triangles |
@@ -67,6 +68,12 @@ pub enum EnergyTerm {
     GlobalArea,
     Volume,
     Coupling,
+    /// The prestressed network's C/A: the per-atom angle energies summed over the cytoskeleton
+    /// (its triangles are the only angles on cytoskeleton atoms).
+    AreaRepulsion,
+    /// The local area term in a deck whose angle style also carries the C/A term (so that
+    /// `eangle` holds both): the per-atom angle energies summed over the bilayer.
+    BilayerLocalArea,
 }
 
 impl EnergyTerm {
@@ -79,6 +86,8 @@ impl EnergyTerm {
             EnergyTerm::GlobalArea => "E_global_area",
             EnergyTerm::Volume => "E_volume",
             EnergyTerm::Coupling => "E_coupling",
+            EnergyTerm::AreaRepulsion => "E_area_repulsion",
+            EnergyTerm::BilayerLocalArea => "E_local_area",
         }
     }
 
@@ -91,6 +100,8 @@ impl EnergyTerm {
             EnergyTerm::GlobalArea => report.global_area,
             EnergyTerm::Volume => report.volume,
             EnergyTerm::Coupling => report.coupling,
+            EnergyTerm::AreaRepulsion => report.area_repulsion,
+            EnergyTerm::BilayerLocalArea => report.local_area,
         }
     }
 
@@ -103,6 +114,8 @@ impl EnergyTerm {
             EnergyTerm::GlobalArea => "f_shape[1][7]",
             EnergyTerm::Volume => "f_shape[1][8]",
             EnergyTerm::Coupling => "f_link",
+            EnergyTerm::AreaRepulsion => "c_E_area_repulsion",
+            EnergyTerm::BilayerLocalArea => "c_E_local_area",
         }
     }
 }
@@ -237,6 +250,11 @@ struct Plan<'a> {
     bonds: Vec<BondType>,
     /// The surface network's triangles (bilayer, or the one-component network): angle type 1.
     triangles: &'a [[u32; 3]],
+    /// The prestressed network's cytoskeleton triangles with their C/A term: angle type 2
+    /// (empty without the term).
+    repulsion_triangles: &'a [[u32; 3]],
+    /// The cytoskeleton is the prestressed WLC + C/A network (`Repulsion::Area`).
+    prestressed: bool,
     dihedrals: &'a [[u32; 4]],
     /// Named parameters, in deck order.
     variables: Vec<Variable>,
@@ -255,10 +273,9 @@ impl<'a> Plan<'a> {
             CellParams::Two(p) => &p.cytoskeleton,
             CellParams::One(p) => &p.network,
         };
-        if network.repulsion != Repulsion::Power && (t.springs || t.area_repulsion) {
-            return Err(DeckError::Unsupported(
-                "a prestressed (WLC + C/A) cytoskeleton: bond_style rbc/wlcpow always adds the POW term".into(),
-            ));
+        let prestressed = network.repulsion != Repulsion::Power;
+        if prestressed && !two {
+            return Err(DeckError::Unsupported("a C/A repulsion on a one-component network".into()));
         }
         if t.coupling_dissipative && !t.coupling_elastic && two {
             return Err(DeckError::Unsupported(
@@ -306,6 +323,8 @@ impl<'a> Plan<'a> {
             two,
             bonds,
             triangles: &surface.triangles,
+            repulsion_triangles: if prestressed && t.area_repulsion { &m.cytoskeleton.triangles } else { &[] },
+            prestressed,
             dihedrals: &surface.dihedrals,
             variables: Vec::new(),
             ghost,
@@ -317,10 +336,13 @@ impl<'a> Plan<'a> {
     fn energies(&self) -> Vec<EnergyTerm> {
         let t = &self.terms;
         let mut e = Vec::new();
+        let repulsion = self.area_repulsion();
         let present = [
             (t.springs, EnergyTerm::Springs),
+            (repulsion, EnergyTerm::AreaRepulsion),
             (t.bending, EnergyTerm::Bending),
-            (t.local_area, EnergyTerm::LocalArea),
+            (t.local_area && !repulsion, EnergyTerm::LocalArea),
+            (t.local_area && repulsion, EnergyTerm::BilayerLocalArea),
             (self.global_ka().is_some(), EnergyTerm::GlobalArea),
             (t.volume, EnergyTerm::Volume),
             (self.two && t.coupling_elastic, EnergyTerm::Coupling),
@@ -331,6 +353,11 @@ impl<'a> Plan<'a> {
             }
         }
         e
+    }
+
+    /// Whether the deck has the prestressed network's C/A term (angle type 2).
+    fn area_repulsion(&self) -> bool {
+        !self.repulsion_triangles.is_empty()
     }
 
     /// ka of the global area term, where the model has one.
@@ -370,7 +397,14 @@ impl<'a> Plan<'a> {
         if t.springs {
             add("p", network.law.p, format!("persistence length, {}", phys(Quantity::Length, network.law.p, "nm", 1e9)));
             add("x0", network.x0, "l0/lm of every spring".into());
-            add("n", network.law.n as f64, "exponent of the POW repulsion".into());
+            if !self.prestressed {
+                add("n", network.law.n as f64, "exponent of the POW repulsion".into());
+            }
+        }
+        if let (true, Repulsion::Area { tension }) = (self.area_repulsion(), network.repulsion) {
+            let f = network.rest_wlc_tension();
+            add("f_wlc", f, format!("tension of every WLC spring at its l0, (kBT/p) W(x0), {}", phys(Quantity::Force, f, "pN", 1e12)));
+            add("T_prestress", tension, format!("prestress T̄ of the cytoskeleton at rest, {}", phys(Quantity::Tension, tension, "pN/µm", 1e6)));
         }
         match &model.params {
             CellParams::Two(p) => {
@@ -500,7 +534,8 @@ impl<'a> Plan<'a> {
         if nbonds > 0 {
             writeln!(s, "{nbonds} bonds\n{} bond types", self.bonds.len()).unwrap();
         }
-        writeln!(s, "{} angles\n1 angle types", self.triangles.len()).unwrap();
+        let angle_types = if self.area_repulsion() { 2 } else { 1 };
+        writeln!(s, "{} angles\n{angle_types} angle types", self.triangles.len() + self.repulsion_triangles.len()).unwrap();
         if self.terms.bending {
             writeln!(s, "{} dihedrals\n1 dihedral types", self.dihedrals.len()).unwrap();
         }
@@ -550,8 +585,9 @@ impl<'a> Plan<'a> {
             }
         }
         s += "\nAngles\n\n";
-        for (k, tri) in self.triangles.iter().enumerate() {
-            writeln!(s, "{} 1 {} {} {}", k + 1, tri[0] + 1, tri[1] + 1, tri[2] + 1).unwrap();
+        let typed = self.triangles.iter().map(|t| (1, t)).chain(self.repulsion_triangles.iter().map(|t| (2, t)));
+        for (k, (angle_type, tri)) in typed.enumerate() {
+            writeln!(s, "{} {angle_type} {} {} {}", k + 1, tri[0] + 1, tri[1] + 1, tri[2] + 1).unwrap();
         }
         if self.terms.bending {
             s += "\nDihedrals\n\n";
@@ -614,8 +650,11 @@ impl<'a> Plan<'a> {
             (self.coupling() && t.coupling_dissipative, "coupling friction"),
             (t.viscosity, "membrane viscosity"),
         ];
-        let on = all.iter().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
-        let off = all.iter().filter(|(b, _)| !*b).map(|(_, n)| *n).collect();
+        // The C/A term exists only in the prestressed network.
+        let repulsion = [(self.area_repulsion(), "C/A repulsion")];
+        let all = all.iter().chain(repulsion.iter().filter(|_| self.prestressed));
+        let on = all.clone().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
+        let off = all.filter(|(b, _)| !*b).map(|(_, n)| *n).collect();
         (on, off)
     }
 
@@ -743,15 +782,23 @@ impl<'a> Plan<'a> {
         for (k, b) in self.bonds.iter().enumerate() {
             let prefix = |style: &str| if spring && visc { format!("{style} ") } else { String::new() };
             let coeffs = match b.style {
+                BondStyle::Spring if self.prestressed => format!("{}${{kBT}} ${{p}} ${{x0}} none", prefix("rbc/wlcpow")),
                 BondStyle::Spring => format!("{}${{kBT}} ${{p}} ${{x0}} ${{n}}", prefix("rbc/wlcpow")),
                 BondStyle::Viscosity(gt, gc) => format!("{}${{{gt}}} ${{{gc}}} ${{kBT}}", prefix("rbc/visc")),
             };
             writeln!(w, "bond_coeff      {} {coeffs:<40} # {}", k + 1, b.comment).unwrap();
         }
         let kl_name = if self.two { "kl" } else { "kd" };
-        if t.local_area {
+        if t.local_area || self.area_repulsion() {
             w.push_str("angle_style     rbc/area\n");
-            writeln!(w, "angle_coeff     1 ${{{kl_name}}} 0                             # surface triangles: local area").unwrap();
+            if t.local_area {
+                writeln!(w, "angle_coeff     1 ${{{kl_name}}} 0                             # surface triangles: local area").unwrap();
+            } else {
+                w.push_str("angle_coeff     1 0 0                                # surface triangles (for the fixes only)\n");
+            }
+            if self.area_repulsion() {
+                w.push_str("angle_coeff     2 0 prestress ${f_wlc} ${T_prestress} # cytoskeleton triangles: C/A, C = A0 (f P0/4 - T A0) each\n");
+            }
         } else {
             w.push_str("angle_style     zero\n");
             w.push_str("angle_coeff     1                                    # surface triangles (for the fixes only)\n");
@@ -836,6 +883,15 @@ impl<'a> Plan<'a> {
         w.push_str("# ---- output: energies by term (model energy units), the cell's area and volume\n");
         let mut cols = vec!["step".to_string(), "temp".into(), "pe".into()];
         let mut names = Vec::new();
+        if self.area_repulsion() {
+            w.push_str("# eangle holds the local area and the C/A term: each apart, from the per-atom angle\n");
+            w.push_str("# energies of the network whose triangles carry it\n");
+            w.push_str("compute         pe_angle all pe/atom angle\n");
+            w.push_str("compute         E_area_repulsion cytoskeleton reduce sum c_pe_angle\n");
+            if self.terms.local_area {
+                w.push_str("compute         E_local_area bilayer reduce sum c_pe_angle\n");
+            }
+        }
         for e in self.energies() {
             cols.push(e.keyword().into());
             names.push((e.keyword(), e.column()));
@@ -978,8 +1034,20 @@ impl<'a> Plan<'a> {
         row(w, "mean l0", network.mean_l0, Some((Quantity::Length, "µm", 1e6)), "mean edge of the mesh");
         row(w, "µ0", network.shear_modulus, Some((Quantity::Tension, "µN/m", 1e6)), "µs / µ'");
         row(w, "x0", network.x0, None, "l0/lm of every spring");
-        row(w, "p", network.law.p, Some((Quantity::Length, "nm", 1e9)), "√3 kBT [x0/(2(1-x0)³) + x0 + n W(x0)] / (4 l0 µ0), W(x) = 1/(4(1-x)²) - 1/4 + x");
-        row(w, "n", network.law.n as f64, None, "POW exponent (S6); kp = l0^n (kBT/p) W(x0) per spring, force-free at l0");
+        match network.repulsion {
+            Repulsion::Power => {
+                row(w, "p", network.law.p, Some((Quantity::Length, "nm", 1e9)), "√3 kBT [x0/(2(1-x0)³) + x0 + n W(x0)] / (4 l0 µ0), W(x) = 1/(4(1-x)²) - 1/4 + x");
+                row(w, "n", network.law.n as f64, None, "POW exponent (S6); kp = l0^n (kBT/p) W(x0) per spring, force-free at l0");
+            }
+            Repulsion::Area { tension } => {
+                row(w, "p", network.law.p, Some((Quantity::Length, "nm", 1e9)), "√3 kBT [x0/(2(1-x0)³) + x0 + 3 W(x0)] / (4 l0 µ0), W(x) = 1/(4(1-x)²) - 1/4 + x (WLC springs, no POW term)");
+                row(w, "f", network.rest_wlc_tension(), Some((Quantity::Force, "pN", 1e12)), "(kBT/p) W(x0), every spring's WLC tension at its l0");
+                row(w, "T̄", tension, Some((Quantity::Tension, "pN/µm", 1e6)), "prestress: mean isotropic tension of the cytoskeleton at rest (S7)");
+                if let Ok(c) = network.mean_repulsion_constant() {
+                    row(w, "C (mean triangle)", c, None, "C = A0 (f P0/4 - T̄ A0) per cytoskeleton triangle from its reference shape (S7); here the equilateral one of side mean l0");
+                }
+            }
+        }
         match &model.params {
             CellParams::Two(p) => {
                 row(w, "kb", p.kb, Some((Quantity::Energy, "J", 1.0)), "2 kc/√3 (S8)");

@@ -79,10 +79,11 @@ impl Sampler<'_> {
             match e {
                 EnergyTerm::Springs => report.springs = value,
                 EnergyTerm::Bending => report.bending = value,
-                EnergyTerm::LocalArea => report.local_area = value,
+                EnergyTerm::LocalArea | EnergyTerm::BilayerLocalArea => report.local_area = value,
                 EnergyTerm::GlobalArea => report.global_area = value,
                 EnergyTerm::Volume => report.volume = value,
                 EnergyTerm::Coupling => report.coupling = value,
+                EnergyTerm::AreaRepulsion => report.area_repulsion = value,
             }
         }
         report.cell_area = vec![lmp.evaluate(AREA_KEYWORD)?];

@@ -192,21 +192,30 @@ impl SpringNetwork {
         let Repulsion::Area { tension } = self.repulsion else {
             return Ok(0.0);
         };
-        positive("triangle perimeter", perimeter0)?;
-        positive("triangle area", area0)?;
-        let wlc_tension = self.rest_wlc_tension() * perimeter0 / (4.0 * area0);
-        let c = area0 * area0 * (wlc_tension - tension);
-        if c > 0.0 {
-            Ok(c)
-        } else {
-            Err(ParamError::RepulsionNotPositive { tension, wlc_tension, c })
-        }
+        triangle_repulsion_constant(self.rest_wlc_tension(), tension, perimeter0, area0)
     }
 
     /// C of the equilateral triangle of side `mean_l0`.
     pub fn mean_repulsion_constant(&self) -> Result<f64, ParamError> {
         let l = self.mean_l0;
         self.repulsion_constant(3.0 * l, SQRT3 / 4.0 * l * l)
+    }
+}
+
+/// C of one triangle of a WLC + C/A network whose springs all pull with `rest_tension` f at
+/// their stress-free lengths, so that the triangle's mean isotropic tension at its reference
+/// shape (perimeter `perimeter0`, area `area0`) is `tension` T̄: `C = A (f P/4 - T̄ A)`.
+/// [`SpringNetwork::repulsion_constant`] and `angle_style rbc/area` (its `prestress` form) both
+/// use it. An error unless `C > 0`.
+pub fn triangle_repulsion_constant(rest_tension: f64, tension: f64, perimeter0: f64, area0: f64) -> Result<f64, ParamError> {
+    positive("triangle perimeter", perimeter0)?;
+    positive("triangle area", area0)?;
+    let wlc_tension = rest_tension * perimeter0 / (4.0 * area0);
+    let c = area0 * area0 * (wlc_tension - tension);
+    if c > 0.0 {
+        Ok(c)
+    } else {
+        Err(ParamError::RepulsionNotPositive { tension, wlc_tension, c })
     }
 }
 
