@@ -169,3 +169,16 @@ fn scene_parsing_never_panics() {
     eprintln!("{accepted} of 3000 mutated scenes were valid");
     assert!(accepted > 0 && accepted < 3000);
 }
+
+/// The paper's prestressed micropipette case (−30 pN/µm, compressive, five times µs) folds the
+/// bilayer of the Nv = 500 mesh while the cell swells (the same cell holds at Nv = 2000, and at
+/// −15 pN/µm on 500): an error naming the folded triangle and what to change.
+#[test]
+fn a_compressive_prestress_that_folds_a_coarse_mesh_says_what_to_change() {
+    let prestressed = builtin("micropipette").replace("cytoskeleton = \"stress-free\"", "prestress = -30.0\ncytoskeleton = \"prestressed\"");
+    let e = Model::build(&parse(&prestressed).unwrap()).err().expect("the Nv = 500 cell folds").to_string();
+    assert!(e.contains("swelling to V/V0") && e.contains("is inverted"), "{e}");
+    assert!(e.contains("use a finer mesh (cell.nv = 2000 holds at -30 pN/µm)"), "{e}");
+    let milder = prestressed.replace("prestress = -30.0", "prestress = -15.0").replace("swelling = 1.2", "swelling = 1.001").replace("swelling_stages = 4", "swelling_stages = 1");
+    Model::build(&parse(&milder).unwrap()).unwrap();
+}
