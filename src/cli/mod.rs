@@ -11,6 +11,7 @@ pub mod run;
 pub mod units;
 pub mod viscosity;
 pub mod gen;
+pub mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -47,6 +48,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Write the LAMMPS deck of a scene (data file, input deck, parameter report).
     Gen(gen::GenArgs),
+    /// Speed against error: a scene at several Nv and Δt, each against the finest (docs/sweep.md).
+    Sweep(sweep::SweepArgs),
 }
 
 pub fn main() -> anyhow::Result<()> {
@@ -61,5 +64,6 @@ pub fn main() -> anyhow::Result<()> {
         Command::Viscosity(a) => viscosity::run(a),
         Command::Check(a) => check::run(a),
         Command::Gen(a) => gen::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }

@@ -69,13 +69,13 @@ fn create(path: &Path) -> anyhow::Result<BufWriter<File>> {
 }
 
 /// The progress line on stderr, at most a few times a second.
-struct ProgressLine {
-    started: Instant,
-    last: Option<Instant>,
+pub(super) struct ProgressLine {
+    pub(super) started: Instant,
+    pub(super) last: Option<Instant>,
 }
 
 impl ProgressLine {
-    fn show(&mut self, p: &Progress) {
+    pub(super) fn show(&mut self, p: &Progress) {
         let now = Instant::now();
         let fraction = p.fraction();
         if fraction < 1.0 && self.last.is_some_and(|t| (now - t).as_secs_f64() < 0.25) {

@@ -115,6 +115,15 @@ impl Observer {
         self.profiles.as_ref()
     }
 
+    /// Fluctuations: per sample, the heights (model lengths) of the sampled top-surface
+    /// vertices, for statistics over the samples (`rbc sweep`'s block errors).
+    pub fn top_heights(&self) -> Option<&[Vec<f64>]> {
+        match &self.kind {
+            Kind::Fluctuations { heights, .. } => Some(heights),
+            _ => None,
+        }
+    }
+
     /// Header comments of the table: what is measured, in which units.
     pub fn comments(&self, model: &Model) -> Vec<String> {
         let head = format!("rbc run {} (native engine): {}", model.scene.name, model.scene.description);

@@ -76,3 +76,50 @@ pub fn line_chart(path: &Path, data: &PlotData, size: (u32, u32)) -> Result<(), 
     root.present().map_err(|e| fail(&e))?;
     Ok(())
 }
+
+/// A point with a vertical error bar (`y_error`, NaN for none) and a label drawn beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelledPoint {
+    pub label: String,
+    pub x: f64,
+    pub y: f64,
+    pub y_error: f64,
+}
+
+/// Draws labelled points with their error bars (`rbc sweep`: one point per setup) into a
+/// `width × height` PNG at `path`.
+pub fn labelled_points(path: &Path, title: &str, x_label: &str, y_label: &str, points: &[LabelledPoint], size: (u32, u32)) -> Result<(), String> {
+    register_font()?;
+    let shown: Vec<&LabelledPoint> = points.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).collect();
+    let bar = |p: &LabelledPoint| if p.y_error.is_finite() { p.y_error.abs() } else { 0.0 };
+    let (x_range, y_range) = match (range(shown.iter().map(|p| p.x)), range(shown.iter().flat_map(|p| [p.y - bar(p), p.y + bar(p)]))) {
+        (Some(x), Some(y)) => (x, y),
+        _ => return Err(format!("{title}: nothing finite to plot")),
+    };
+    // Room on the right for the last point's label.
+    let x_range = (x_range.0, x_range.1 + 0.15 * (x_range.1 - x_range.0));
+    let fail = |e: &dyn std::fmt::Display| format!("plotting {}: {e}", path.display());
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT, 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
+        .map_err(|e| fail(&e))?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style((FONT, 15)).axis_desc_style((FONT, 17)).draw().map_err(|e| fail(&e))?;
+    let colour = COLOURS[0];
+    let cap = 0.01 * (x_range.1 - x_range.0);
+    for p in &shown {
+        let (lo, hi) = (p.y - bar(p), p.y + bar(p));
+        let lines = [vec![(p.x, lo), (p.x, hi)], vec![(p.x - cap, lo), (p.x + cap, lo)], vec![(p.x - cap, hi), (p.x + cap, hi)]];
+        chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, colour.stroke_width(1)))).map_err(|e| fail(&e))?;
+        chart.draw_series([Circle::new((p.x, p.y), 5, colour.filled())]).map_err(|e| fail(&e))?;
+        chart
+            .draw_series([EmptyElement::at((p.x, p.y)) + Text::new(p.label.clone(), (8, -18), (FONT, 14).into_font().color(&BLACK))])
+            .map_err(|e| fail(&e))?;
+    }
+    root.present().map_err(|e| fail(&e))?;
+    Ok(())
+}

@@ -313,3 +313,19 @@ pub struct MinimizeSpec {
     pub ftol: f64,
     pub maxiter: u64,
 }
+
+impl UnitsSpec {
+    /// The matched quantities in SI (what [`crate::model::units::Units::new`] takes), for
+    /// conversions before a model is built (`rbc sweep --time`).
+    pub fn unit_match(&self) -> crate::model::units::UnitMatch {
+        crate::model::units::UnitMatch {
+            diameter_model: self.diameter_model,
+            diameter_si: self.diameter * 1e-6,
+            shear_modulus_model: self.shear_modulus_model,
+            shear_modulus_si: self.shear_modulus * crate::model::units::PN_PER_UM,
+            viscosity_model: self.viscosity_model,
+            viscosity_si: self.viscosity,
+            temperature: self.temperature,
+        }
+    }
+}
