@@ -123,7 +123,7 @@ impl Knob {
     }
 }
 
-/// One setup of the grid: `nv` `None` keeps the scene's own cell.
+/// One setup of the grid: `nv` `None` keeps the scene's mesh file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Setup {
     nv: Option<usize>,
@@ -213,7 +213,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let dynamic = validate::is_dynamic(&scene.experiment);
     let nvs: Vec<Option<usize>> = match &args.nv {
         Some(List(list)) => list.iter().map(|&n| Some(n)).collect(),
-        None => vec![None],
+        None => vec![scene.cell.nv],
     };
     let (knobs, plan) = plan(&args, &sourced)?;
     let setups: Vec<Setup> = nvs.iter().flat_map(|&nv| knobs.iter().map(move |&knob| Setup { nv, knob })).collect();
@@ -331,7 +331,7 @@ fn positive(flag: &str, what: &str, values: &[f64]) -> anyhow::Result<Vec<f64>> 
 
 /// The setup as the scene file would say it.
 fn describe(setup: &Setup) -> String {
-    let nv = setup.nv.map_or("the scene's cell".to_string(), |n| format!("Nv = {n}"));
+    let nv = setup.nv.map_or("the scene's mesh file".to_string(), |n| format!("Nv = {n}"));
     match setup.knob {
         Knob::Dt(dt) => format!("{nv}, Δt = {dt:e} τ'"),
         Knob::Ftol(f) => format!("{nv}, ftol = {f:e}"),
@@ -387,7 +387,8 @@ fn reference_index(setups: &[Setup]) -> usize {
 fn run_setup(k: usize, n: usize, setup: Setup, sourced: &SourcedScene, threads: usize) -> Outcome {
     let nan = f64::NAN;
     let mut outcome = Outcome { setup, nv: setup.nv, steps: 0, simulated_s: nan, build_s: nan, run_s: nan, measured: Err(String::new()) };
-    outcome.measured = attempt(k, n, sourced, threads, &mut outcome).map_err(|e| format!("{e:#}"));
+    eprintln!("[{}/{n}] {}", k + 1, describe(&setup));
+    outcome.measured = attempt(sourced, threads, &mut outcome).map_err(|e| format!("{e:#}"));
     match &outcome.measured {
         Ok(m) => {
             let (value, error) = m.components[0];
@@ -399,7 +400,7 @@ fn run_setup(k: usize, n: usize, setup: Setup, sourced: &SourcedScene, threads: 
 }
 
 /// [`run_setup`]'s work, filling in `outcome` as far as it gets.
-fn attempt(k: usize, n: usize, sourced: &SourcedScene, threads: usize, outcome: &mut Outcome) -> anyhow::Result<Measured> {
+fn attempt(sourced: &SourcedScene, threads: usize, outcome: &mut Outcome) -> anyhow::Result<Measured> {
     let t0 = Instant::now();
     let model = Model::build(sourced)?;
     let mut native_run = native::simulation(&model, threads)?;
@@ -411,13 +412,13 @@ fn attempt(k: usize, n: usize, sourced: &SourcedScene, threads: usize, outcome: 
         Protocol::Dynamics { dt, steps } => {
             let every = model.scene.run.thermo_every;
             let seconds = |t: f64| model.units.to_si(Quantity::Time, t);
-            eprintln!("[{}/{n}] Nv = {nv}, Δt = {dt:e} τ' ({:.3e} s): {steps} steps ({:.3e} s), a sample every {every}", k + 1, seconds(*dt), seconds(dt * *steps as f64));
+            eprintln!("  Nv = {nv}, Δt = {:.3e} s: {steps} steps ({:.3e} s simulated), a sample every {every}", seconds(*dt), seconds(dt * *steps as f64));
             outcome.steps = *steps;
             outcome.simulated_s = seconds(dt * *steps as f64);
             every
         }
         Protocol::QuasiStatic { stages, minimize } => {
-            eprintln!("[{}/{n}] Nv = {nv}, ftol = {:e}: {} stages, at most {} iterations each", k + 1, minimize.ftol, stages.len(), minimize.maxiter);
+            eprintln!("  Nv = {nv}: {} stages, at most {} iterations each", stages.len(), minimize.maxiter);
             1
         }
     };
