@@ -96,8 +96,8 @@ pub fn labelled_points(path: &Path, title: &str, x_label: &str, y_label: &str, p
         (Some(x), Some(y)) => (x, y),
         _ => return Err(format!("{title}: nothing finite to plot")),
     };
-    // Room on the right for the last point's label.
-    let x_range = (x_range.0, x_range.1 + 0.15 * (x_range.1 - x_range.0));
+    // Room on the right for the rightmost point's label.
+    let x_range = (x_range.0, x_range.1 + 0.3 * (x_range.1 - x_range.0));
     let fail = |e: &dyn std::fmt::Display| format!("plotting {}: {e}", path.display());
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
