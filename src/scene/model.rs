@@ -22,7 +22,7 @@ use crate::model::params::{
     Repulsion,
     Geometry, OneComponent, OneComponentInputs, ShearModulusPreset, TwoComponent, TwoComponentInputs,
 };
-use crate::model::units::{paper_membrane_viscosity, Quantity, UnitMatch, Units, PN_PER_UM, PN_S_PER_UM};
+use crate::model::units::{paper_membrane_viscosity, Quantity, Units, PN_PER_UM, PN_S_PER_UM};
 use crate::Vec3;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{rngs::StdRng, SeedableRng};
@@ -206,17 +206,7 @@ impl Model {
         let invalid = |field: &str, message: String| sourced.invalid(field, message);
         super::validate::check(sourced)?;
 
-        let u = &scene.units;
-        let units = Units::new(UnitMatch {
-            diameter_model: u.diameter_model,
-            diameter_si: u.diameter * 1e-6,
-            shear_modulus_model: u.shear_modulus_model,
-            shear_modulus_si: u.shear_modulus * PN_PER_UM,
-            viscosity_model: u.viscosity_model,
-            viscosity_si: u.viscosity,
-            temperature: u.temperature,
-        })
-        .map_err(|e| invalid("units", e.to_string()))?;
+        let units = Units::new(scene.units.unit_match()).map_err(|e| invalid("units", e.to_string()))?;
         let per_um = 1e-6 / units.scale(Quantity::Length);
         let um = |x: f64| x * per_um;
 
