@@ -287,32 +287,41 @@ int rbc_wall_apply(const RbcWallParams *params, double (*x)[3], double (*v)[3], 
 struct RbcBounceSite; /* opaque Rust state */
 
 struct RbcBounceAtoms {
-  double (*x)[3], (*v)[3];         /* nlocal rows */
-  const int *tag, *type, *mask;    /* nlocal each */
+  double (*x)[3], (*v)[3];         /* nall rows */
+  const int *tag, *type, *mask;    /* nall each */
   int groupbit, nlocal;
   int inner_type, outer_type;
   double boxlo[3], boxhi[3];
   int periodic[3];
+  int nall;
+};
+
+/* What the ghost cutoff must cover this step (src/lammps/fix_bounce.rs, Reach): edge +
+   fluid_since_build + vertex_since_build, each the largest along one axis. */
+struct RbcBounceReach {
+  double edge, fluid_since_build, vertex_since_build, fluid_step, vertex_step;
 };
 
 RbcBounceSite *rbc_bounce_create(const int (*tri)[3], int ntri, char *message, size_t capacity);
 void rbc_bounce_destroy(RbcBounceSite *site);
-void rbc_bounce_sizes(const RbcBounceSite *site, int *out);
-int rbc_bounce_local_vertices(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *index,
-                              const RbcReport *report);
-int rbc_bounce_vertices(RbcBounceSite *site, int after, int check, const int *tags,
-                        const double (*rows)[4], int n, const RbcReport *report);
-void rbc_bounce_record(RbcBounceSite *site, const RbcBounceAtoms *atoms);
+int rbc_bounce_classify(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *vertex,
+                        const RbcReport *report);
+int rbc_bounce_triangles_from(const RbcBounceSite *site, int tag, const int (**rows)[4]);
+int rbc_bounce_rebuild(RbcBounceSite *site, const RbcBounceAtoms *atoms, const int (*found)[4],
+                       int n, double cutoff, const RbcReport *report);
+int rbc_bounce_record(RbcBounceSite *site, const RbcBounceAtoms *atoms, const double *inverse_mass,
+                      const RbcReport *report);
 int rbc_bounce_apply(RbcBounceSite *site, const RbcBounceAtoms *atoms, const double *inverse_mass,
                      double dt, double (*reactions)[3], int64_t *reflections,
-                     const RbcReport *report);
-int rbc_bounce_react(const RbcBounceSite *site, const RbcBounceAtoms *atoms, const int *index,
-                     int n, const double (*reactions)[3], const RbcReport *report);
+                     RbcBounceReach *reach, const RbcReport *report);
+int rbc_bounce_whole(RbcBounceSite *site, int check, const int *tags, const double (*rows)[3],
+                     int n, const RbcReport *report);
 int rbc_bounce_leaks(const RbcBounceSite *site, const RbcBounceAtoms *atoms, int *ids, int capacity,
                      int64_t *count, const RbcReport *report);
 }
 
 static_assert(sizeof(RbcWallParams) == 136, "RbcWallParams layout");
 static_assert(sizeof(RbcBounceAtoms) == 120, "RbcBounceAtoms layout");
+static_assert(sizeof(RbcBounceReach) == 40, "RbcBounceReach layout");
 
 #endif

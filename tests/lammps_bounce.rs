@@ -418,7 +418,11 @@ fn free_cell_in_inert_fluid(held: bool) {
     for ranks in [1, 2] {
         let rank_dir = dir.join(format!("np{ranks}"));
         std::fs::create_dir_all(&rank_dir).unwrap();
-        let out = mpirun_lmp(ranks, &deck(&rank_dir, "in.cell", &cell_deck_with(&data, &inert, keywords)));
+        let text = cell_deck_with(&data, &inert, keywords);
+        // Held by nothing, the free membrane stretches its edges (to ~1.9): the fix needs the
+        // ghost cutoff to cover the longest bilayer edge plus the motion since the neighbour build.
+        let text = if held { text } else { text.replace("comm_modify vel yes\n", "comm_modify vel yes cutoff 2.5\n") };
+        let out = mpirun_lmp(ranks, &deck(&rank_dir, "in.cell", &text));
         assert!(out.contains(&format!("{ranks} by 1 by 1 MPI processor grid")), "{out}");
         let (x, v) = (read_dump(&rank_dir.join("final.dump")), read_dump(&rank_dir.join("final_v.dump")));
         lammps.push((printed(&out, "REFLECTIONS"), printed(&out, "LEAKED"), x, v));
@@ -520,4 +524,60 @@ fn bad_arguments_are_refused_with_clear_messages() {
     cell_refused("fix b all rbc/bounce angle_type 1 inner 3 outer 4\nrun 0\n", "is a bilayer vertex and in the fix group");
     cell_refused("group some type 2 3 4\nfix b some rbc/bounce angle_type 1 inner 3 outer 4\nrun 0\n", "has type 2, neither the inner");
     cell_refused("fix b fluid rbc/bounce angle_type 1 inner 4 outer 3 check 1 leak error\nrun 1\n", "fluid atoms are on the wrong side of a membrane");
+}
+
+// ---- Rank-local bounce on four ranks ----
+
+/// The owning rank of every atom, by id, from a `write_dump ... id c_owner` file.
+fn owners(path: &Path) -> Vec<u32> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let rows = text.lines().skip_while(|l| !l.starts_with("ITEM: ATOMS")).skip(1);
+    rows.map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap()).collect()
+}
+
+/// The moving, swelling cell of [`fluid_around_a_moving_cell_runs_the_native_trajectory_on_one_and_two_ranks`]
+/// on a 2 x 2 x 1 grid of ranks: the bilayer spans all four subdomains, so its triangles are
+/// built from ghost atoms of up to three other ranks (and their periodic images), new positions
+/// are forwarded and reactions sent back every step. The reflections, positions and velocities
+/// are those of one rank, and atoms do change ranks during the run (else the rebuilds after
+/// migration would go untested).
+#[test]
+fn a_cell_spanning_four_ranks_bounces_as_on_one_rank() {
+    let (scene, _) = cell_scene();
+    let dir = scratch(SUITE, "four_ranks");
+    let data = dir.join("cell.data");
+    scene.write_data(&data);
+    let owner_dump = |name: &str| format!("write_dump all custom {name} id c_owner modify sort id\n");
+    let mut runs = Vec::new();
+    for ranks in [1, 4] {
+        let rank_dir = dir.join(format!("np{ranks}"));
+        std::fs::create_dir_all(&rank_dir).unwrap();
+        let text = cell_deck(&data).replace("processors * 1 1\n", "processors 2 2 1\n");
+        let text = if ranks == 1 { text.replace("processors 2 2 1\n", "") } else { text };
+        let text = text.replace("run ", &format!("compute owner all property/atom proc\nrun 0\n{}run ", owner_dump("first.dump")));
+        let text = format!("{text}{}", owner_dump("last.dump"));
+        let out = mpirun_lmp(ranks, &deck(&rank_dir, "in.cell", &text));
+        if ranks == 4 {
+            assert!(out.contains("2 by 2 by 1 MPI processor grid"), "{out}");
+        }
+        let (first, last) = (owners(&rank_dir.join("first.dump")), owners(&rank_dir.join("last.dump")));
+        let migrated = first.iter().zip(&last).filter(|(a, b)| a != b).count();
+        let (x, v) = (read_dump(&rank_dir.join("final.dump")), read_dump(&rank_dir.join("final_v.dump")));
+        runs.push((printed(&out, "REFLECTIONS"), printed(&out, "LEAKED"), x, v, migrated));
+    }
+    let (one, four) = (&runs[0], &runs[1]);
+    let (dx, dv) = (gap(&four.2, &one.2), gap(&four.3, &one.3));
+    let bilayer_dv = (0..NV).map(|k| (one.3[k] - scene.particles[k].v).amax()).fold(0.0, f64::max);
+    eprintln!(
+        "cell on 4 ranks, {STEPS} steps: {} reflections (1 rank {}), leaked {}; {} atoms changed rank; \
+         4 vs 1 ranks x {dx:e} v {dv:e}; largest bilayer velocity change {bilayer_dv:.3}",
+        four.0, one.0, four.1, four.4
+    );
+    assert!(one.0 > 50.0, "only {} reflections: the test would be weak", one.0);
+    assert!(bilayer_dv > 0.01, "the bilayer got no reaction ({bilayer_dv}): the reverse communication goes untested");
+    assert_eq!(one.4, 0, "one rank owns everything");
+    assert!(four.4 > 100, "only {} atoms changed rank: migration goes untested", four.4);
+    assert_eq!((one.1, four.1), (0.0, 0.0), "leaks");
+    assert_eq!(four.0, one.0, "reflections, 4 ranks vs 1 rank");
+    assert!(dx <= 1e-7 && dv <= 1e-7, "1 and 4 ranks part by x {dx:e} v {dv:e}");
 }
