@@ -11,8 +11,9 @@ use super::spec::*;
 use super::{SceneError, SourcedScene};
 use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
-use crate::engine::minimize::{minimize, Fire, StopCriteria};
-use crate::engine::walls::{freeze_wall_layers, Channel, Wall};
+use crate::engine::fire2::{minimize_fire2, Fire2};
+use crate::engine::minimize::StopCriteria;
+use crate::engine::walls::{freeze_wall_layers, Channel, LayerFluid, Wall, WallLayers};
 use crate::engine::{Particle, Settings, SimBox, Simulation, State};
 use crate::kernels::dpd::{Dpd, DpdCoeffs};
 use crate::mesh::{generate, io as mesh_io, Mesh};
@@ -188,7 +189,18 @@ const PIPETTE_CONTACT_RANGE_PER_RADIUS: f64 = 0.1;
 const PIPETTE_CONTACT_STIFFNESS: f64 = 5000.0;
 
 impl Model {
+    /// The model of a scene, its mesh generated (`cell.nv`) or read from `cell.mesh`.
     pub fn build(sourced: &SourcedScene) -> Result<Model, SceneError> {
+        Model::build_on(sourced, None)
+    }
+
+    /// The model of a scene whose `cell.mesh` is already in memory (µm, outward-oriented; for
+    /// example read and checked by `rbc mesh`), instead of read from its path.
+    pub fn build_with_mesh(sourced: &SourcedScene, mesh: Mesh) -> Result<Model, SceneError> {
+        Model::build_on(sourced, Some(mesh))
+    }
+
+    fn build_on(sourced: &SourcedScene, given: Option<Mesh>) -> Result<Model, SceneError> {
         let scene = &sourced.scene;
         let invalid = |field: &str, message: String| sourced.invalid(field, message);
         super::validate::check(sourced)?;
@@ -209,13 +221,15 @@ impl Model {
 
         // The cell: mesh in µm, scaled to model lengths and centred.
         let c = &scene.cell;
-        let mut mesh: Mesh = match (&c.nv, &c.mesh) {
-            (Some(nv), None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
-            (None, Some(path)) => {
+        let mut mesh: Mesh = match (&c.nv, &c.mesh, given) {
+            (None, Some(_), Some(mesh)) => mesh,
+            (Some(nv), None, None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
+            (None, Some(path), None) => {
                 let path = sourced.relative(path);
                 mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: true })
                     .map_err(|e| invalid("cell.mesh", e.to_string()))?
             }
+            (Some(_), _, Some(_)) => return Err(invalid("cell.nv", "a mesh given in memory replaces cell.mesh; cell.nv must be unset".into())),
             _ => unreachable!("validate::check requires exactly one of cell.nv and cell.mesh"),
         };
         let centroid = mesh.vertices.iter().sum::<Vec3>() / mesh.vertices.len() as f64;
@@ -387,13 +401,22 @@ impl Model {
             let particles = fill(&sim_box, &membrane, &membrane.positions, &masses, &spec).map_err(SceneError::engine)?;
             particles.into_iter().for_each(|p| initial.push(Particle { molecule: 0, ..p }));
         }
-        if let Some(w) = &walls {
+        // Without a fluid there is nothing to freeze beyond the walls.
+        if let (Some(w), Some(f)) = (&walls, fluid) {
             let channel = w.channel(&sim_box)?;
-            freeze_wall_layers(&mut initial, &sim_box, &channel, w.layer, fluid.map_or(1.0, |f| f.cutoff)).map_err(SceneError::engine)?;
-            for i in nmembrane..initial.len() {
-                if initial.frozen[i] {
-                    initial.types[i] = types::WALL;
-                }
+            let layers = WallLayers {
+                thickness: w.layer,
+                rc: f.cutoff,
+                density: f.density,
+                kind: types::WALL,
+                seed: scene.seed as u64 + 2,
+                // The fill is random: give the layers the fluid's structure.
+                equilibrate: Some(LayerFluid { repulsion: f.repulsion, s: f.s, kbt }),
+            };
+            freeze_wall_layers(&mut initial, &sim_box, &channel, &layers).map_err(SceneError::engine)?;
+            // Layers lose and gain particles: fluid and wall ids follow the membrane's again.
+            for (i, id) in initial.ids.iter_mut().enumerate().skip(nmembrane) {
+                *id = i as u32 + FIRST_ID;
             }
         }
         Ok(Model {
@@ -609,7 +632,7 @@ fn load_and_protocol(
 }
 
 /// The hypotonic swelling of the micropipette scene (experiments.md §1: the cell is inflated
-/// from the biconcave shape, V0 raised gradually): one FIRE minimisation of the membrane alone
+/// from the biconcave shape, V0 raised gradually): one FIRE 2.0 minimisation of the membrane alone
 /// (no fluid, no pipette) per stage, its target volume raised in equal steps to
 /// `swelling` V0, with the scene's stopping criteria. The reference geometry stays the
 /// stress-free biconcave shape; returns the swollen positions (membrane ids), both networks
@@ -626,7 +649,7 @@ fn swell(
     spec: &MinimizeSpec,
 ) -> Result<Vec<Vec3>, SceneError> {
     let mut x = membrane.positions.clone();
-    let fire = Fire::standard(FIRE_DT0);
+    let fire = Fire2::lammps();
     let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations: spec.maxiter };
     for k in 1..=stages {
         let ratio = 1.0 + (swelling - 1.0) * k as f64 / stages as f64;
@@ -640,7 +663,7 @@ fn swell(
         let mut forces = MembraneForces::new(membrane, params.two(), params.one(), terms, 0).map_err(SceneError::engine)?;
         forces.set_volume_ratio(ratio).map_err(SceneError::engine)?;
         sim.add_contribution(Box::new(forces)).map_err(SceneError::engine)?;
-        minimize(&mut sim, &fire, &stop, |_| {})
+        minimize_fire2(&mut sim, &fire, FIRE_DT0, &stop, |_| {})
             .map_err(|e| SceneError::Engine(format!("swelling to V/V0 = {ratio:.3} (stage {k} of {stages}): {e}")))?;
         let s = sim.state();
         for i in 0..s.len() {
