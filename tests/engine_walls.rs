@@ -239,8 +239,8 @@ fn reverse_poiseuille_profile_is_a_parabola() {
 }
 
 /// A random (ideal-gas) filling frozen as wall layers lets the fluid press against the wall:
-/// about 1.5 times the bulk density within 0.1 rc of it. Layers first equilibrated as DPD fluid
-/// of their own (`LayerFluid`) carry the fluid's structure and leave 1.1–1.2 there.
+/// about 1.5 times the bulk density within 0.1 rc of it. Layers made of an equilibrated tile
+/// (`LayerFluid`) carry the fluid's structure and leave about 1.03 there.
 #[test]
 fn equilibrated_wall_layers_keep_the_fluid_from_piling_up_at_the_walls() {
     let contact = |equilibrate: Option<LayerFluid>| {
@@ -267,5 +267,5 @@ fn equilibrated_wall_layers_keep_the_fluid_from_piling_up_at_the_walls() {
     let equilibrated = contact(Some(LayerFluid { repulsion: 25.0, s: 1.0, kbt: 1.0 }));
     println!("contact density / bulk: random layers {random:.3}, equilibrated {equilibrated:.3}");
     assert!(random > 1.35, "random layers: {random}");
-    assert!(equilibrated > 1.0 && equilibrated < 1.25, "equilibrated layers: {equilibrated}");
+    assert!(equilibrated > 0.95 && equilibrated < 1.15, "equilibrated layers: {equilibrated}");
 }

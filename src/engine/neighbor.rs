@@ -304,16 +304,25 @@ impl NeighborList {
     /// rebuilds the lists.
     pub fn rebuild(&mut self, state: &mut State, sim_box: &SimBox) -> Result<(), EngineError> {
         let n = state.len();
+        if let Some(i) = state.x.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
+            return Err(EngineError::NonFinite { id: state.ids[i], what: "position" });
+        }
+        // A position a million box lengths out means the run has blown up (and would overflow
+        // the image flags); say so rather than wrap it.
+        let (lo, len) = (sim_box.lo(), sim_box.len());
+        if let Some(i) = state.x.iter().position(|x| (0..3).any(|d| ((x[d] - lo[d]) / len[d]).abs() > 1e6)) {
+            return Err(EngineError::BadState(format!(
+                "particle id {} is at {:?}, over a million box lengths out: the run has blown up (timestep too large for the forces?)",
+                state.ids[i], state.x[i]
+            )));
+        }
         state.x.par_iter_mut().zip(state.images.par_iter_mut()).for_each(|(x, image)| {
             let (w, k) = sim_box.wrap(x);
             *x = w;
             for d in 0..3 {
-                image[d] += k[d];
+                image[d] = image[d].saturating_add(k[d]);
             }
         });
-        if let Some(i) = state.x.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
-            return Err(EngineError::NonFinite { id: state.ids[i], what: "position" });
-        }
         let cells: Vec<u32> = state.x.par_iter().with_min_len(4096).map(|x| self.grid.cell_of(x) as u32).collect();
         // Counting sort, stable, so the order is a function of the configuration alone.
         let ncells = self.grid.count();

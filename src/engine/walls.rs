@@ -115,14 +115,14 @@ pub struct WallLayers {
     pub kind: u32,
     /// Seed of the particles added to or dropped from a layer.
     pub seed: u64,
-    /// Give each layer the structure of the equilibrated fluid first (for a random filling).
+    /// Make each layer from an equilibrated tile of fluid instead (for a random filling).
     pub equilibrate: Option<LayerFluid>,
 }
 
 /// The fluid whose structure the wall layers take on: DPD repulsion `a` and weight exponent
 /// `s` at `kBT` (the structure depends on `a/kBT`, ρ, rc and s only, so the equilibration
 /// runs with the friction and timestep of standard DPD water, γ = 4.5 and Δt = 0.01 in units
-/// of `rc √(m/kBT)`, for 3 of those time units).
+/// of `rc √(m/kBT)`, for 3 of those time units, in a periodic tile of about 4 rc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LayerFluid {
     pub repulsion: f64,
@@ -136,10 +136,10 @@ const LAYER_EQUILIBRATION_STEPS: u64 = 300;
 /// Turns everything beyond each wall of `channel` into its frozen wall layer: every particle
 /// there is frozen, given the wall's velocity and the type `layers.kind`; the particles
 /// between the walls are left as they are. Meant for a fluid filling the box, so that the
-/// layers carry the fluid's structure: an equilibrated one as it is, a random one after
-/// `layers.equilibrate` ran each layer on its own as DPD fluid in a periodic slab (a random,
-/// ideal-gas layer lets the fluid press 40 % denser than the bulk against the wall, within
-/// 0.1 rc of it; an equilibrated one about 10 %).
+/// layers carry the fluid's structure: an equilibrated one as it is; with `layers.equilibrate`
+/// (a random filling) each layer is replaced by a tile of DPD fluid equilibrated on its own and
+/// repeated over the wall (a random, ideal-gas layer lets the fluid press 45 % denser than the
+/// bulk against the wall, within 0.1 rc of it; an equilibrated one about 10 %).
 ///
 /// Each layer is then set to exactly the fluid's density, slab by slab (slabs at most rc/10
 /// thick, surplus particles dropped and missing ones added at random places, by `layers.seed`).
@@ -149,9 +149,9 @@ const LAYER_EQUILIBRATION_STEPS: u64 = 300;
 /// standard deviation of a 200-particle sample) already lowers the contact density by about a
 /// third (measured: 2.1 against 3.0 at the wall, 2.71 in the 0.5-wide bin next to it).
 ///
-/// Checks that each layer is at least `thickness ≥ rc` deep. Dropping particles keeps the
-/// order of the others; added ones are appended with ids after the largest one. Returns the
-/// number of wall particles.
+/// Checks that each layer is at least `thickness ≥ rc` deep. The particles between the walls
+/// keep their order; the wall particles are appended with ids after the largest one. Returns
+/// the number of wall particles.
 pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel, layers: &WallLayers) -> Result<usize, EngineError> {
     let a = channel.axis;
     let WallLayers { thickness, rc, density, kind, seed, equilibrate } = *layers;
@@ -177,101 +177,129 @@ pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel
             )));
         }
     }
-    for i in 0..state.len() {
-        if let Some(w) = channel.wall_beyond(state.x[i][a]) {
-            state.frozen[i] = true;
-            state.v[i] = w.velocity;
-            state.types[i] = kind;
-        }
-    }
-
-    if let Some(fluid) = equilibrate {
-        for ((_, from, to), wall) in room.into_iter().zip([channel.lo, channel.hi]) {
-            let members: Vec<usize> = (0..state.len()).filter(|&i| channel.wall_beyond(state.x[i][a]) == Some(wall)).collect();
-            equilibrate_layer(state, sim_box, a, (from, to), &members, rc, &fluid, seed)?;
-        }
-    }
-    let cross_section = sim_box.volume() / sim_box.len()[a];
+    // Each wall's layer as positions: the particles beyond it, or an equilibrated tiling.
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut keep = vec![true; state.len()];
-    let mut added = Vec::new();
-    for ((_, from, to), wall) in room.into_iter().zip([channel.lo, channel.hi]) {
+    let walls = [channel.lo, channel.hi];
+    let mut layer: [Vec<Vec3>; 2] = [Vec::new(), Vec::new()];
+    let keep: Vec<bool> = (0..state.len())
+        .map(|i| match channel.wall_beyond(state.x[i][a]) {
+            Some(w) => {
+                layer[usize::from(w == channel.hi)].push(state.x[i]);
+                false
+            }
+            None => true,
+        })
+        .collect();
+    if let Some(fluid) = equilibrate {
+        let mass = state.masses[kind as usize];
+        for (k, &(_, from, to)) in room.iter().enumerate() {
+            layer[k] = equilibrated_layer(sim_box, a, (from, to), density, rc, mass, &fluid, &mut rng)?;
+        }
+    }
+    // Exactly the fluid's density in every slab of the layer.
+    let cross_section = sim_box.volume() / sim_box.len()[a];
+    for (x, &(_, from, to)) in layer.iter_mut().zip(&room) {
         let slabs = (10.0 * (to - from) / rc).ceil().max(1.0) as usize;
         let h = (to - from) / slabs as f64;
         let target = (density * cross_section * h).round() as usize;
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); slabs];
-        for i in 0..state.len() {
-            let c = state.x[i][a];
-            if channel.wall_beyond(c) == Some(wall) {
-                members[(((c - from) / h) as usize).min(slabs - 1)].push(i);
-            }
+        for (i, p) in x.iter().enumerate() {
+            members[(((p[a] - from) / h) as usize).min(slabs - 1)].push(i);
         }
-        for (k, slab) in members.iter_mut().enumerate() {
+        let mut dropped = vec![false; x.len()];
+        for (k, slab) in members.iter().enumerate() {
             if slab.len() > target {
-                // A uniformly random subset of the surplus, independent of the state's order.
-                let surplus = slab.len() - target;
-                for &i in rand::seq::index::sample(&mut rng, slab.len(), surplus).iter().map(|j| &slab[j]) {
-                    keep[i] = false;
+                // A uniformly random subset of the surplus, independent of the order.
+                for j in rand::seq::index::sample(&mut rng, slab.len(), slab.len() - target).iter() {
+                    dropped[slab[j]] = true;
                 }
             }
             for _ in slab.len()..target {
-                let mut x = sim_box.lo() + Vec3::new(rng.gen(), rng.gen(), rng.gen()).component_mul(&sim_box.len());
-                x[a] = from + (k as f64 + rng.gen::<f64>()) * h;
-                added.push((x, wall.velocity));
+                let mut p = sim_box.lo() + Vec3::new(rng.gen(), rng.gen(), rng.gen()).component_mul(&sim_box.len());
+                p[a] = from + (k as f64 + rng.gen::<f64>()) * h;
+                x.push(p);
             }
         }
+        let mut i = 0;
+        x.retain(|_| {
+            i += 1;
+            !dropped.get(i - 1).copied().unwrap_or(false)
+        });
     }
     state.retain(&keep);
     let mut next_id = state.ids.iter().max().map_or(0, |&m| m + 1);
-    for (x, v) in added {
-        state.push(Particle { x, v, kind, id: next_id, molecule: 0, frozen: true });
-        next_id = next_id.checked_add(1).ok_or_else(|| EngineError::BadParameter("wall layers: ids overflow u32".into()))?;
+    for (x, wall) in layer.iter().zip(walls) {
+        for &p in x {
+            state.push(Particle { x: p, v: wall.velocity, kind, id: next_id, molecule: 0, frozen: true });
+            next_id = next_id.checked_add(1).ok_or_else(|| EngineError::BadParameter("wall layers: ids overflow u32".into()))?;
+        }
     }
-    Ok(state.frozen.iter().zip(&state.x).filter(|(f, x)| **f && channel.wall_beyond(x[a]).is_some()).count())
+    Ok(layer[0].len() + layer[1].len())
 }
 
-/// Runs the particles `members` of one wall layer, `extent` along `axis`, as a DPD fluid of
-/// their own in the periodic slab that layer fills ([`LayerFluid`]), and puts them where they
-/// end up (velocities untouched).
+/// Edge of the periodic tile in which a layer is equilibrated, in cutoffs (the tile is
+/// repeated over the wall, so its cost does not grow with the wall's area).
+const LAYER_TILE_RC: f64 = 4.0;
+
+/// One wall layer, `extent` along `axis`, at `density`: a tile of the wall's cross-section (as
+/// many whole tiles of about [`LAYER_TILE_RC`] rc as fit, so the box's periodicity holds) filled
+/// at random, run as a DPD fluid of its own with periodic faces ([`LayerFluid`]), and repeated
+/// over the wall.
 #[allow(clippy::too_many_arguments)]
-fn equilibrate_layer(
-    state: &mut State,
+fn equilibrated_layer(
     sim_box: &SimBox,
     axis: usize,
     (from, to): (f64, f64),
-    members: &[usize],
+    density: f64,
     rc: f64,
+    mass: f64,
     fluid: &LayerFluid,
-    seed: u64,
-) -> Result<(), EngineError> {
-    if members.is_empty() {
-        return Ok(());
-    }
+    rng: &mut StdRng,
+) -> Result<Vec<Vec3>, EngineError> {
+    let fail = |m: String| EngineError::BadParameter(format!("wall layers: equilibrating the layer at {} = {from}..{to}: {m}", AXES[axis]));
     if let Some(d) = (0..3).find(|&d| d != axis && !sim_box.periodic()[d]) {
-        return Err(EngineError::BadParameter(format!(
-            "wall layers: equilibrating a layer needs the box periodic along {}, the wall's other directions",
-            AXES[d]
-        )));
+        return Err(fail(format!("the box must be periodic along {}, the wall's other directions", AXES[d])));
     }
-    let mass = state.masses[state.types[members[0]] as usize];
+    if !(fluid.kbt.is_finite() && fluid.kbt > 0.0) {
+        return Err(fail(format!("kBT = {} must be positive and finite", fluid.kbt)));
+    }
+    let len = sim_box.len();
+    let mut tiles = [1usize; 3];
+    let mut tile = Vec3::zeros();
+    for d in 0..3 {
+        if d == axis {
+            tile[d] = to - from;
+        } else {
+            tiles[d] = ((len[d] / (LAYER_TILE_RC * rc)).floor() as usize).max(1);
+            tile[d] = len[d] / tiles[d] as f64;
+        }
+    }
+    let mut lo = sim_box.lo();
+    lo[axis] = from;
+    let tile_box = SimBox::new(lo, lo + tile, [true; 3])?;
     let tau = rc * (mass / fluid.kbt).sqrt();
     let coeffs = DpdCoeffs { a: fluid.repulsion, gamma: 4.5 * mass / tau, rc, s: fluid.s };
-    let dpd = Dpd::new(fluid.kbt, 1, &[(0, 0, coeffs)]).map_err(|e| EngineError::BadParameter(format!("wall layers: {e}")))?;
-    let (mut lo, mut hi) = (sim_box.lo(), sim_box.hi());
-    (lo[axis], hi[axis]) = (from, to);
-    let slab = SimBox::new(lo, hi, [true; 3])?;
-    let mut layer = State::new(vec![mass]);
-    for (id, &i) in members.iter().enumerate() {
-        layer.push(Particle { x: state.x[i], v: Vec3::zeros(), kind: 0, id: id as u32, molecule: 0, frozen: false });
+    let dpd = Dpd::new(fluid.kbt, 1, &[(0, 0, coeffs)]).map_err(|e| fail(e.to_string()))?;
+    let n = (density * tile_box.volume()).round() as usize;
+    let mut state = State::new(vec![mass]);
+    for id in 0..n as u32 {
+        let x = lo + Vec3::new(rng.gen(), rng.gen(), rng.gen()).component_mul(&tile);
+        state.push(Particle { x, v: Vec3::zeros(), kind: 0, id, molecule: 0, frozen: false });
     }
-    let settings = Settings { dt: 0.01 * tau, seed: seed as u32, ..Settings::default() };
-    let mut sim = Simulation::new(layer, slab, dpd, settings)?;
-    sim.proceed(LAYER_EQUILIBRATION_STEPS, 0, |_, _| {})?;
-    let s = sim.state();
-    for k in 0..s.len() {
-        state.x[members[s.ids[k] as usize]] = slab.wrap(&s.x[k]).0;
+    let settings = Settings { dt: 0.01 * tau, seed: rng.gen(), ..Settings::default() };
+    let mut sim = Simulation::new(state, tile_box, dpd, settings).map_err(|e| fail(e.to_string()))?;
+    sim.proceed(LAYER_EQUILIBRATION_STEPS, 0, |_, _| {}).map_err(|e| fail(e.to_string()))?;
+    let relaxed: Vec<Vec3> = sim.state().x.iter().map(|x| tile_box.wrap(x).0).collect();
+    let mut out = Vec::with_capacity(relaxed.len() * tiles[0] * tiles[1] * tiles[2]);
+    for i in 0..tiles[0] {
+        for j in 0..tiles[1] {
+            for k in 0..tiles[2] {
+                let shift = Vec3::new(i as f64 * tile.x, j as f64 * tile.y, k as f64 * tile.z);
+                out.extend(relaxed.iter().map(|x| x + shift));
+            }
+        }
     }
-    Ok(())
+    Ok(out)
 }
 
 /// Bounce-back off the two walls of a [`Channel`] for every mobile particle, and the motion of
