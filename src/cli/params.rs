@@ -263,7 +263,7 @@ impl Report<'_> {
     }
 
     fn print(&self) {
-        println!("  {:<21} {:<6} {:>12}   {:<20} {}", "parameter", "symbol", "model", "physical", "formula");
+        println!("  {:<21} {:<6} {:>12}   {:<20} formula", "parameter", "symbol", "model", "physical");
         for r in &self.rows {
             println!("  {:<21} {:<6} {:>12}   {:<20} {}", r.key, r.symbol, g(r.model), r.shown, r.formula);
         }

@@ -131,14 +131,14 @@ pub fn print_units(units: &Units) {
         m.temperature - ZERO_CELSIUS,
         m.temperature
     );
-    println!("  {:<16} {:>12}   {}", "matched", "model", "physical");
+    println!("  {:<16} {:>12}   physical", "matched", "model");
     println!("  {:<16} {:>12}   {} µm", "diameter D0", g(m.diameter_model), g(m.diameter_si * 1e6));
     println!("  {:<16} {:>12}   {} µN/m", "shear modulus µ", g(m.shear_modulus_model), g(m.shear_modulus_si * 1e6));
     println!("  {:<16} {:>12}   {} mPa·s", "viscosity η", g(m.viscosity_model), g(m.viscosity_si * 1e3));
     println!();
     println!("  kBT^P = kB T = {} J;  kBT^M = kBT^P / E' = {}  (S22)", g(units.kbt_si), g(units.kbt_model));
     println!();
-    println!("  {:<19} {:>22}   {}", "quantity", "1 model unit =", "formula");
+    println!("  {:<19} {:>22}   formula", "quantity", "1 model unit =");
     for q in Quantity::ALL {
         println!("  {:<19} {:>14} {:<7}   {}", q.name(), g(units.scale(q)), q.si_unit(), q.formula());
     }

@@ -201,7 +201,7 @@ pub fn fill(
     masses: &[f64],
     spec: &FluidFill,
 ) -> Result<Vec<Particle>, EngineError> {
-    if !(spec.density.is_finite() && spec.density > 0.0) || !(spec.shell.is_finite() && spec.shell >= 0.0) {
+    if !(spec.density.is_finite() && spec.density > 0.0 && spec.shell.is_finite() && spec.shell >= 0.0) {
         return Err(EngineError::BadParameter(format!(
             "fluid density {} must be positive and shell {} non-negative, both finite",
             spec.density, spec.shell

@@ -305,7 +305,7 @@ mod tests {
             })
             .collect();
         let x = xref.iter().enumerate().map(|(k, p)| p * 1.2 + Vec3::new(0.0, 0.0, 0.03 * (k % 2) as f64)).collect();
-        let bonds = (0..n as i32).map(|k| [k, (k + 1) % n as i32, 1]).collect();
+        let bonds = (0..n).map(|k| [k, (k + 1) % n, 1]).collect();
         (bonds, x, xref)
     }
 

@@ -710,6 +710,10 @@ pub unsafe extern "C" fn rbc_bounce_leaks(
     RBC_OK
 }
 
+// The size the C++ header asserts too (lammps-plugin/rbc_kernels.h).
+const _: () = assert!(std::mem::size_of::<RbcBounceAtoms>() == 120);
+const _: () = assert!(std::mem::size_of::<Reach>() == 40);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -756,7 +760,3 @@ mod tests {
         assert!(BounceMesh::new(&[[1, 2, 2]]).unwrap_err().contains("three different"));
     }
 }
-
-// The size the C++ header asserts too (lammps-plugin/rbc_kernels.h).
-const _: () = assert!(std::mem::size_of::<RbcBounceAtoms>() == 120);
-const _: () = assert!(std::mem::size_of::<Reach>() == 40);

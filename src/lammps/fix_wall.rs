@@ -126,6 +126,9 @@ pub unsafe extern "C" fn rbc_wall_apply(
     }
 }
 
+// The size the C++ header asserts too (lammps-plugin/rbc_kernels.h).
+const _: () = assert!(std::mem::size_of::<RbcWallParams>() == 136);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,6 +180,3 @@ mod tests {
         assert!(describe(&ch, fault.1, 42, 7).contains("on step 7, atom 42"));
     }
 }
-
-// The size the C++ header asserts too (lammps-plugin/rbc_kernels.h).
-const _: () = assert!(std::mem::size_of::<RbcWallParams>() == 136);
