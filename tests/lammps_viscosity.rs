@@ -8,10 +8,11 @@ mod lammps_common;
 
 use std::process::Command;
 
-fn measure(gamma: f64) -> Vec<(String, f64, f64)> {
+/// `rbc viscosity` on DPD water (its defaults: a = 25, γ = 4.5, ρ = 3, kBT = 1) at test size.
+fn measure() -> Vec<(String, f64, f64)> {
     let out = Command::new(env!("CARGO_BIN_EXE_rbc"))
         .args(["viscosity", "--edges", "6,6,12", "--g", "0.1", "--equilibration", "1000", "--blocks", "10"])
-        .args(["--block-steps", "1000", "--threads", "1", "--json", "--gamma", &gamma.to_string()])
+        .args(["--block-steps", "1000", "--threads", "1", "--json"])
         .arg("--lmp")
         .arg(lammps_common::lmp_binary())
         .output()
@@ -30,7 +31,7 @@ fn measure(gamma: f64) -> Vec<(String, f64, f64)> {
 
 #[test]
 fn engine_and_lammps_pair_dpd_give_the_same_viscosity() {
-    let estimates = measure(4.5);
+    let estimates = measure();
     assert_eq!(estimates.iter().map(|e| e.0.as_str()).collect::<Vec<_>>(), ["rbc engine", "LAMMPS"]);
     let [(_, engine, engine_err), (_, lammps, lammps_err)] = [estimates[0].clone(), estimates[1].clone()];
     println!("η: engine {engine:.4} ± {engine_err:.4}, LAMMPS {lammps:.4} ± {lammps_err:.4}");

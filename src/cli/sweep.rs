@@ -6,6 +6,7 @@
 //! ftol). Output: a table on stdout, sweep.csv and sweep.png (docs/sweep.md).
 
 use super::run::ProgressLine;
+use crate::engine::flow::mean_and_error;
 use crate::mesh::generate;
 use crate::model::units::{Quantity, Units};
 use crate::observe::experiment::BURN_IN;
@@ -504,13 +505,11 @@ fn standard_error(estimates: &[f64]) -> f64 {
     if estimates.len() < 2 {
         return f64::NAN;
     }
-    let m = mean(estimates);
-    let variance = estimates.iter().map(|e| (e - m).powi(2)).sum::<f64>() / (estimates.len() - 1) as f64;
-    (variance / estimates.len() as f64).sqrt()
+    mean_and_error(estimates).1
 }
 
 fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
+    mean_and_error(v).0
 }
 
 /// A setup against the reference: the deviation (largest over the components, signed), its

@@ -138,8 +138,9 @@ const LAYER_EQUILIBRATION_STEPS: u64 = 300;
 /// between the walls are left as they are. Meant for a fluid filling the box, so that the
 /// layers carry the fluid's structure: an equilibrated one as it is; with `layers.equilibrate`
 /// (a random filling) each layer is replaced by a tile of DPD fluid equilibrated on its own and
-/// repeated over the wall (a random, ideal-gas layer lets the fluid press 45 % denser than the
-/// bulk against the wall, within 0.1 rc of it; an equilibrated one about 10 %).
+/// repeated over the wall (a random, ideal-gas layer lets the fluid press about 45 % denser
+/// than the bulk against the wall, within 0.1 rc of it; an equilibrated one about 3 %: test
+/// `equilibrated_wall_layers_keep_the_fluid_from_piling_up_at_the_walls`).
 ///
 /// Each layer is then set to exactly the fluid's density, slab by slab (slabs at most rc/10
 /// thick, surplus particles dropped and missing ones added at random places, by `layers.seed`).
@@ -147,7 +148,7 @@ const LAYER_EQUILIBRATION_STEPS: u64 = 300;
 /// follows exp(−ΔU/kBT) of its repulsion. With a = 25, ρ = 3 the wall half-space pushes a
 /// particle at contact with about 7.9 kBT, so a layer only 5 % denser than the fluid (one
 /// standard deviation of a 200-particle sample) already lowers the contact density by about a
-/// third (measured: 2.1 against 3.0 at the wall, 2.71 in the 0.5-wide bin next to it).
+/// third (the long Couette test had 2.71 against 3.0 in the 0.5-wide bin next to such a wall).
 ///
 /// Checks that each layer is at least `thickness ≥ rc` deep. The particles between the walls
 /// keep their order; the wall particles are appended with ids after the largest one. Returns
@@ -207,6 +208,7 @@ pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel
             members[(((p[a] - from) / h) as usize).min(slabs - 1)].push(i);
         }
         let mut dropped = vec![false; x.len()];
+        let mut added = Vec::new();
         for (k, slab) in members.iter().enumerate() {
             if slab.len() > target {
                 // A uniformly random subset of the surplus, independent of the order.
@@ -217,14 +219,10 @@ pub fn freeze_wall_layers(state: &mut State, sim_box: &SimBox, channel: &Channel
             for _ in slab.len()..target {
                 let mut p = sim_box.lo() + Vec3::new(rng.gen(), rng.gen(), rng.gen()).component_mul(&sim_box.len());
                 p[a] = from + (k as f64 + rng.gen::<f64>()) * h;
-                x.push(p);
+                added.push(p);
             }
         }
-        let mut i = 0;
-        x.retain(|_| {
-            i += 1;
-            !dropped.get(i - 1).copied().unwrap_or(false)
-        });
+        *x = x.iter().zip(&dropped).filter(|(_, &d)| !d).map(|(p, _)| *p).chain(added).collect();
     }
     state.retain(&keep);
     let mut next_id = state.ids.iter().max().map_or(0, |&m| m + 1);
