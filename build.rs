@@ -11,8 +11,50 @@
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    build_id();
     #[cfg(feature = "lammps")]
     lammps::build();
+}
+
+/// `RBC_BUILD_ID`: the crate version and a hash of every source file of the crate and of the
+/// plugin, the same whichever features compile the crate. The plugin links this crate, so it
+/// carries the identifier of the sources it was built from; `rbc` refuses a plugin whose
+/// identifier differs from its own (src/lammps/driver.rs).
+fn build_id() {
+    use std::path::{Path, PathBuf};
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if matches!(p.extension().and_then(|e| e.to_str()), Some("rs" | "cpp" | "h" | "toml")) {
+                out.push(p);
+            }
+        }
+    }
+    let root = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap());
+    let mut files = vec![root.join("Cargo.toml"), root.join("lammps-plugin/Cargo.toml")];
+    for dir in ["src", "lammps-plugin/src"] {
+        walk(&root.join(dir), &mut files);
+        println!("cargo:rerun-if-changed={dir}");
+    }
+    let plugin = root.join("lammps-plugin");
+    files.extend(std::fs::read_dir(&plugin).into_iter().flatten().flatten().map(|e| e.path()).filter(|p| {
+        p.is_file() && matches!(p.extension().and_then(|e| e.to_str()), Some("cpp" | "h" | "rs"))
+    }));
+    println!("cargo:rerun-if-changed=lammps-plugin");
+    files.sort();
+    files.dedup();
+    // FNV-1a over each file's path (relative to the root) and contents.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for f in &files {
+        let name = f.strip_prefix(&root).unwrap_or(f).to_string_lossy().into_owned();
+        for b in name.bytes().chain(std::fs::read(f).unwrap_or_default()) {
+            hash = (hash ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    println!("cargo:rustc-env=RBC_BUILD_ID={}-{hash:016x}", std::env::var("CARGO_PKG_VERSION").unwrap());
 }
 
 #[cfg(feature = "lammps")]

@@ -8,6 +8,7 @@
 #include "domain.h"
 #include "error.h"
 #include "force.h"
+#include "group.h"
 #include "memory.h"
 #include "update.h"
 
@@ -138,6 +139,19 @@ void FixRBCCoupling::init()
                  "(i_{} missing or not an integer vector)",
                  PARTNER, CENTRE, BROKEN, PARTNER, CENTRE, BROKEN, names[k]);
   }
+  // A data file without its rbc_link section (or a read_data without 'fix ID NULL rbc_link')
+  // leaves every partner 0: the cell would run uncoupled, with E_coupling = 0.
+  bigint linked_local = 0, linked = 0;
+  const int *partner = atom->ivector[partner_index];
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((atom->mask[i] & groupbit) && partner[i] != 0) linked_local++;
+  MPI_Allreduce(&linked_local, &linked, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (linked == 0)
+    error->all(FLERR,
+               "Fix rbc/coupling: no atom of group {} has a partner (i_{} is 0 everywhere): the "
+               "data file lacks its rbc_link section, or read_data was not given 'fix ID NULL "
+               "rbc_link' for it",
+               group->names[igroup], PARTNER);
   gather_triangles();
   stale = true;
 }

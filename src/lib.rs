@@ -22,3 +22,9 @@ pub mod lammps;
 pub mod observe;
 
 pub use geom::Vec3;
+
+/// The identifier of the sources this crate was built from (the version and a hash of every
+/// source file of the crate and the plugin; build.rs). The plugin carries the same one.
+pub const BUILD_ID: &str = env!("RBC_BUILD_ID");
+/// [`BUILD_ID`] NUL-terminated, for the plugin's C entry point `rbc_plugin_build_id`.
+pub const BUILD_ID_C: &str = concat!(env!("RBC_BUILD_ID"), "\0");

@@ -483,7 +483,7 @@ fn invalid_surfaces_are_rejected_naming_the_element_and_its_line() {
     assert!(msg.contains("vertex 4: line 7"), "{msg}");
     // Degenerate: the apex in the plane of face (0, 1) and collinear with them.
     let (e, msg) = invalid(off("OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0.5 0 0\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"));
-    assert_eq!(e, MeshError::DegenerateTriangle { triangle: 1 });
+    assert!(matches!(e, MeshError::DegenerateTriangle { triangle: 1, .. }), "{e:?}");
     assert!(msg.contains("triangle 1: line 8"), "{msg}");
     // Genus: a torus-like closed surface is out of scope here; a doubly covered tetrahedron
     // (both orientations of every face) fails as non-manifold, checked above. Two separate

@@ -8,7 +8,7 @@
 //! A cdylib exports only Rust's `#[no_mangle]` symbols, not those of the C++ archive, so the
 //! entry point LAMMPS looks up must be this Rust function; it hands over to the C++ registration.
 
-use std::ffi::c_void;
+use std::ffi::{c_char, c_void};
 
 // Keeps the kernels' C ABI in the link (the C++ glue calls it).
 pub use rbc::lammps::abi;
@@ -26,4 +26,11 @@ extern "C" {
 #[no_mangle]
 pub unsafe extern "C" fn lammpsplugin_init(lmp: *mut c_void, handle: *mut c_void, regfunc: *mut c_void) {
     rbc_lammps_register_styles(lmp, handle, regfunc);
+}
+
+/// The identifier of the sources this plugin was built from ([`rbc::BUILD_ID`]), which `rbc`
+/// compares with its own before it loads the plugin.
+#[no_mangle]
+pub extern "C" fn rbc_plugin_build_id() -> *const c_char {
+    rbc::BUILD_ID_C.as_ptr() as *const c_char
 }

@@ -38,6 +38,10 @@ pub struct GenArgs {
 
 pub fn run(args: GenArgs) -> anyhow::Result<()> {
     let sourced = SourcedScene::load(&args.scene)?;
+    // The data file is built in memory and written at once: its size is checked first.
+    let estimate = crate::scene::budget::check(&sourced)?;
+    let cause = if sourced.scene.fluid.is_some() { "fluid.density × domain.size" } else { "cell.nv" };
+    crate::scene::budget::check_output(estimate.data_file_bytes, &args.output, "the data file", cause).map_err(anyhow::Error::msg)?;
     let model = Model::build(&sourced)?;
     let deck = Deck::build(&model, &DeckOptions { steps: args.steps, setup_only: args.setup_only, setup_stage: None })?;
     let written = deck.write(&args.output).with_context(|| format!("writing the deck of {}", args.scene))?;

@@ -145,12 +145,13 @@ fn obtain_mesh(args: &MeshArgs) -> anyhow::Result<(Mesh, String)> {
         return Ok((mesh, path.display().to_string()));
     }
     let nv = args.nv.context("--nv or --input is required")?;
+    crate::scene::budget::check_mesh(nv).map_err(anyhow::Error::msg)?;
     match args.shape {
         Shape::Biconcave => {
             if args.radius.is_some() {
                 anyhow::bail!("--radius applies to --shape sphere only");
             }
-            Ok((generate::biconcave(nv)?, "biconcave (Evans–Fung, D0 = 7.82 µm)".into()))
+            Ok((generate::biconcave_with_progress(nv, &mut generate::stderr_progress(nv))?, "biconcave (Evans–Fung, D0 = 7.82 µm)".into()))
         }
         Shape::Sphere => {
             let radius = args.radius.unwrap_or(generate::EvansFung::default().d0 / 2.0);

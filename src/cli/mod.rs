@@ -24,6 +24,10 @@ use clap::{Parser, Subcommand};
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// Memory budget of any scene this command builds (e.g. 8G, 512M; default: the machine's
+    /// available memory). A scene estimated above it is refused before anything is allocated.
+    #[arg(long, global = true, value_parser = crate::scene::budget::parse_size)]
+    pub max_memory: Option<u64>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -53,7 +57,11 @@ pub enum Command {
 }
 
 pub fn main() -> anyhow::Result<()> {
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    if let Some(bytes) = cli.max_memory {
+        crate::scene::budget::set_max_memory(bytes);
+    }
+    match cli.command {
         Command::Run(a) => run::run(a),
         Command::Mesh(a) => mesh::run(a),
         Command::Units(a) => units::run(a),

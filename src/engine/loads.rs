@@ -24,8 +24,9 @@ use crate::kernels::{KernelError, Tally};
 use crate::model::cell::Membrane;
 use std::sync::{Arc, Mutex};
 
-fn kernel_error(term: &str, step: u64) -> impl Fn(KernelError) -> EngineError + '_ {
-    move |source| EngineError::Kernel { term: term.to_string(), step, source }
+/// The kernel's error with its membrane indices named by atom id (`id_offset + index`).
+fn kernel_error(term: &str, step: u64, id_offset: u32) -> impl Fn(KernelError) -> EngineError + '_ {
+    move |source| EngineError::Kernel { term: term.to_string(), step, source }.with_atom_ids(id_offset)
 }
 
 /// Engine indices of membrane ids `0..n` after a re-sort (`u32::MAX` where missing).
@@ -181,11 +182,11 @@ impl Contribution for PipetteLoad {
         let dp0 = self.shared.lock().unwrap_or_else(|e| e.into_inner()).dp0;
         let (p, x, fl) = (&self.pipette, &self.x, &mut self.f);
         self.touched.iter().for_each(|&v| fl[v as usize] = Vec3::zeros());
-        let contact = pipette::accumulate_contact(p, &self.contact, &self.vertices, x, fl).map_err(kernel_error("pipette contact", ctx.step))?;
+        let contact = pipette::accumulate_contact(p, &self.contact, &self.vertices, x, fl).map_err(kernel_error("pipette contact", ctx.step, self.id_offset))?;
         let contact_force: Vec3 = self.touched.iter().map(|&v| fl[v as usize]).sum();
         let length = pipette::aspiration_length(p, &self.triangles, x);
         let mut tally = contact;
-        tally += pipette::accumulate_suction(p, dp0, length, &self.triangles, x, fl).map_err(kernel_error("pipette suction", ctx.step))?;
+        tally += pipette::accumulate_suction(p, dp0, length, &self.triangles, x, fl).map_err(kernel_error("pipette suction", ctx.step, self.id_offset))?;
         let total: Vec3 = self.touched.iter().map(|&v| fl[v as usize]).sum();
         for &v in &self.touched {
             f[self.index[v as usize] as usize] += fl[v as usize];
@@ -274,7 +275,7 @@ impl Contribution for PatchLoad {
         gather_positions(ctx, &self.index, &self.vertices, self.id_offset, &mut self.x)?;
         let force = *self.force.lock().unwrap_or_else(|e| e.into_inner());
         self.vertices.iter().for_each(|&v| self.f[v as usize] = Vec3::zeros());
-        let tally = patch::accumulate(&force, &self.vertices, &self.x, &mut self.f).map_err(kernel_error("patch force", ctx.step))?;
+        let tally = patch::accumulate(&force, &self.vertices, &self.x, &mut self.f).map_err(kernel_error("patch force", ctx.step, self.id_offset))?;
         for &v in &self.vertices {
             f[self.index[v as usize] as usize] += self.f[v as usize];
         }

@@ -526,7 +526,7 @@ impl Contribution for MembraneForces {
             self.x[k] = ctx.state.unwrapped(ctx.sim_box, i as usize);
             self.v[k] = ctx.v[i as usize];
         }
-        let (tally, report) = self.evaluate(ctx.step, ctx.dt, ctx.seed)?;
+        let (tally, report) = self.evaluate(ctx.step, ctx.dt, ctx.seed).map_err(|e| e.with_atom_ids(self.id_offset))?;
         for (k, &i) in self.index.iter().enumerate() {
             f[i as usize] += self.f[k];
         }

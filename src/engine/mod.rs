@@ -56,6 +56,23 @@ pub enum EngineError {
     Pair { step: u64, id_i: u32, id_j: u32, problem: &'static str },
     #[error("{term} at step {step}: {source}")]
     Kernel { term: String, step: u64, source: KernelError },
+    /// A membrane term's error, its particles numbered by their atom ids (1-based, as in the
+    /// deck, the trajectory and LAMMPS's messages) rather than by the kernel's array indices.
+    #[error("{term} at step {step}: {source} (atoms by their ids, as in the deck and the trajectory)")]
+    Membrane { term: String, step: u64, source: KernelError },
     #[error("minimisation at iteration {iteration}: {problem}")]
     Minimize { iteration: u64, problem: String },
+}
+
+impl EngineError {
+    /// A kernel error of a membrane term whose arrays are indexed by membrane id, its
+    /// particles renamed to the engine ids `id_offset + membrane id`.
+    pub fn with_atom_ids(self, id_offset: u32) -> EngineError {
+        match self {
+            EngineError::Kernel { term, step, source } => {
+                EngineError::Membrane { term, step, source: source.with_particle_offset(id_offset as usize) }
+            }
+            other => other,
+        }
+    }
 }

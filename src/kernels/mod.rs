@@ -109,6 +109,27 @@ pub enum KernelError {
     CouplingSearchNotConverged { connection: usize, cytoskeleton: usize, centre: usize, distance: f64, recentres: usize },
 }
 
+impl KernelError {
+    /// The same error with its particle indices (not its element numbers) raised by `offset`:
+    /// the engine turns membrane indices into the atom ids of the deck and the trajectory.
+    pub fn with_particle_offset(self, offset: usize) -> KernelError {
+        use KernelError::*;
+        let o = |i: usize| i + offset;
+        match self {
+            SpringAtFullExtension { spring, i, j, length, max_length, x } => SpringAtFullExtension { spring, i: o(i), j: o(j), length, max_length, x },
+            SpringCollapsed { spring, i, j } => SpringCollapsed { spring, i: o(i), j: o(j) },
+            DegenerateTriangle { term, triangle, vertices, area, area0 } => DegenerateTriangle { term, triangle, vertices: vertices.map(o), area, area0 },
+            InvertedTriangle { term, triangle, vertices, dihedral, angle_deg } => InvertedTriangle { term, triangle, vertices: vertices.map(o), dihedral, angle_deg },
+            ZeroSeparation { term, pair, i, j } => ZeroSeparation { term, pair, i: o(i), j: o(j) },
+            CouplingDegenerateTriangle { connection, triangle, vertices, area } => CouplingDegenerateTriangle { connection, triangle, vertices: vertices.map(o), area },
+            CouplingSearchNotConverged { connection, cytoskeleton, centre, distance, recentres } => {
+                CouplingSearchNotConverged { connection, cytoskeleton: o(cytoskeleton), centre: o(centre), distance, recentres }
+            }
+            other => other,
+        }
+    }
+}
+
 /// Gathers the positions of one element.
 #[inline]
 pub(crate) fn gather<const K: usize>(x: &[Vec3], idx: &[u32; K]) -> [Vec3; K] {

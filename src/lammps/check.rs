@@ -41,6 +41,7 @@ fn unique() -> u64 {
 /// Writes `deck` into `dir` and runs it in a fresh in-process LAMMPS with the plugin at
 /// `plugin`, the `-var` overrides `vars` applied. Returns LAMMPS for reading results.
 pub fn run_deck(deck: &Deck, dir: &Path, plugin: &Path, vars: &[(&str, String)]) -> Result<Lammps> {
+    super::driver::check_plugin(plugin)?;
     deck.write(dir)?;
     let plugin = plugin.to_str().ok_or_else(|| anyhow!("plugin path {} is not UTF-8", plugin.display()))?;
     let dir_text = dir.to_str().ok_or_else(|| anyhow!("scratch path {} is not UTF-8", dir.display()))?;

@@ -32,8 +32,48 @@ pub enum LammpsError {
          so run with -screen or -log to read it"
     )]
     StyleMissing { path: String, category: String, name: String },
+    /// What LAMMPS's `plugin load` would only write to its log (it opens the file the same way).
+    #[error("LAMMPS cannot load the plugin: Open of file {path} failed: {message}")]
+    PluginLoad { path: String, message: String },
+    #[error(
+        "the plugin {path} was built from other sources than this rbc (plugin {plugin}, rbc {rbc}): rebuild both, \
+         `cargo build --release --features lammps && cargo build --release -p rbc-lammps-plugin` (same profile)"
+    )]
+    PluginMismatch { path: String, plugin: String, rbc: String },
     #[error("{0}")]
     Usage(String),
+}
+
+/// Opens the plugin at `path` as LAMMPS's `plugin load` does (`dlopen`, all symbols now), so
+/// that a failure shows the loader's reason, and refuses a plugin whose build identifier is not
+/// this crate's [`crate::BUILD_ID`].
+pub fn check_plugin(path: &Path) -> Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let shown = path.display().to_string();
+    if !path.is_file() {
+        return Err(LammpsError::PluginMissing { path: shown });
+    }
+    let c = CString::new(path.as_os_str().as_bytes()).map_err(|_| LammpsError::Usage(format!("plugin path {shown:?} contains a NUL byte")))?;
+    // SAFETY: a valid C path; the handle is closed below, and nothing of the library is kept.
+    let handle = unsafe { libc::dlopen(c.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+    if handle.is_null() {
+        let message = unsafe { libc::dlerror() };
+        let message = if message.is_null() { "unknown error".to_string() } else { unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned() };
+        return Err(LammpsError::PluginLoad { path: shown, message });
+    }
+    let symbol = unsafe { libc::dlsym(handle, c"rbc_plugin_build_id".as_ptr()) };
+    let plugin = if symbol.is_null() {
+        "none (built before plugins carried a build identifier, or not an rbc plugin)".to_string()
+    } else {
+        // SAFETY: the symbol is the plugin's `extern "C" fn() -> *const c_char`, returning a static C string.
+        let f: extern "C" fn() -> *const c_char = unsafe { std::mem::transmute(symbol) };
+        unsafe { CStr::from_ptr(f()) }.to_string_lossy().into_owned()
+    };
+    unsafe { libc::dlclose(handle) };
+    if plugin != crate::BUILD_ID {
+        return Err(LammpsError::PluginMismatch { path: shown, plugin, rbc: crate::BUILD_ID.to_string() });
+    }
+    Ok(())
 }
 
 pub type Result<T> = std::result::Result<T, LammpsError>;
@@ -113,6 +153,7 @@ impl Lammps {
         if !path.is_file() {
             return Err(LammpsError::PluginMissing { path: shown });
         }
+        check_plugin(path)?;
         self.command(&format!("plugin load {}", quoted(&shown)))?;
         for &(category, name) in styles {
             if !self.has_style(category, name) {

@@ -117,6 +117,7 @@ impl Sampler<'_> {
 /// and LAMMPS's log into `dir`; `steps` overrides the step count or the iterations per stage,
 /// samples every `every` steps (dynamic scenes) or at the end of each stage.
 pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every: u64, mut on: impl FnMut(Event)) -> Result<()> {
+    super::driver::check_plugin(plugin)?;
     let deck = Deck::build(model, &DeckOptions { steps, ..DeckOptions::default() })?;
     deck.write(dir)?;
     let text = |p: &Path| p.to_str().map(str::to_string).ok_or_else(|| anyhow!("{} is not UTF-8", p.display()));

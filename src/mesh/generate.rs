@@ -116,7 +116,7 @@ pub fn sphere(nv: usize, radius: f64) -> Result<Mesh, MeshError> {
     if !(radius > 0.0 && radius.is_finite()) {
         return Err(MeshError::Generation(format!("sphere radius must be positive, got {radius}")));
     }
-    build(nv, &Sphere(radius))
+    build(nv, &Sphere(radius), &mut |_| {})
 }
 
 /// The healthy biconcave cell (Evans–Fung, D0 = 7.82 µm) with `nv` vertices.
@@ -127,7 +127,29 @@ pub fn biconcave(nv: usize) -> Result<Mesh, MeshError> {
 /// An Evans–Fung cell of any shape parameters that give a closed disc.
 pub fn biconcave_with(nv: usize, shape: &EvansFung) -> Result<Mesh, MeshError> {
     shape.check()?;
-    build(nv, shape)
+    build(nv, shape, &mut |_| {})
+}
+
+/// Vertex counts from which generation takes more than a few seconds and reports progress.
+pub const PROGRESS_FROM_NV: usize = 20_000;
+
+/// A progress reporter for [`biconcave_with_progress`]: for `nv ≥ PROGRESS_FROM_NV`, a line
+/// on standard error every tenth of the relaxation; silent for smaller meshes.
+pub fn stderr_progress(nv: usize) -> impl FnMut(f64) {
+    let mut next = 0.1;
+    let start = std::time::Instant::now();
+    move |done: f64| {
+        if nv >= PROGRESS_FROM_NV && done + 1e-12 >= next {
+            eprintln!("generating a {nv}-vertex mesh: {:.0} % of the relaxation at most, {:.1} s", 100.0 * done, start.elapsed().as_secs_f64());
+            next += 0.1;
+        }
+    }
+}
+
+/// The healthy biconcave cell with `nv` vertices, calling `progress` with the fraction done
+/// (0 to 1) after each relaxation iteration (generation takes about 0.15 ms per vertex).
+pub fn biconcave_with_progress(nv: usize, progress: &mut dyn FnMut(f64)) -> Result<Mesh, MeshError> {
+    build(nv, &EvansFung::default(), progress)
 }
 
 /// Relaxation budget. The edge and angle extremes stop improving after about 50 iterations at
@@ -143,7 +165,7 @@ const MAX_STEP: f64 = 0.1;
 const EARLY_ITERATIONS: usize = 8;
 const FLIP_INTERVAL: usize = 4;
 
-fn build(nv: usize, surface: &impl SurfaceMap) -> Result<Mesh, MeshError> {
+fn build(nv: usize, surface: &impl SurfaceMap, progress: &mut dyn FnMut(f64)) -> Result<Mesh, MeshError> {
     if nv < MIN_VERTICES {
         return Err(MeshError::Generation(format!("need at least {MIN_VERTICES} vertices, got {nv}")));
     }
@@ -188,6 +210,7 @@ fn build(nv: usize, surface: &impl SurfaceMap) -> Result<Mesh, MeshError> {
         if flip_now && tri.make_delaunay(&x, &vertex_normals(surface, &u)) > 0 {
             edges = tri.edges();
         }
+        progress(iteration as f64 / MAX_ITERATIONS as f64);
         if converged {
             break;
         }

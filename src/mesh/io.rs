@@ -188,6 +188,15 @@ fn parse_off(text: &str, name: &str) -> Result<Parsed, MeshError> {
     if let Some(&ne) = counts.get(2) {
         count(name, counts_line, Some(ne), "edge count")?;
     }
+    // A vertex line takes at least 6 bytes (`0 0 0` and its end) and a face line 8, so the
+    // counts are refused before anything is allocated for them when the file cannot hold them.
+    if nv.saturating_mul(6).saturating_add(nf.saturating_mul(8)) > text.len() {
+        return Err(parse_error(
+            name,
+            counts_line,
+            format!("the header announces {nv} vertices and {nf} faces, more than the file's {} bytes can hold", text.len()),
+        ));
+    }
 
     let mut last_line = counts_line;
     let mut vertices = Vec::with_capacity(nv);
@@ -310,7 +319,8 @@ fn parse_obj(text: &str, name: &str) -> Result<Parsed, MeshError> {
 /// ` [triangle 4: line 12; vertex 7: line 9]`. OBJ vertex numbers are also given 1-based.
 fn locate(error: &MeshError, vertex_lines: &[usize], face_lines: &[usize], format: Format) -> String {
     let (triangles, vertices): (Vec<usize>, Vec<usize>) = match *error {
-        MeshError::RepeatedVertex { triangle, .. } | MeshError::DegenerateTriangle { triangle } => (vec![triangle], vec![]),
+        MeshError::RepeatedVertex { triangle, .. } | MeshError::DegenerateTriangle { triangle, .. } => (vec![triangle], vec![]),
+        MeshError::SelfIntersection { t1, t2, .. } => (vec![t1, t2], vec![]),
         MeshError::OpenEdge { a, b, triangle } => (vec![triangle], vec![a as usize, b as usize]),
         MeshError::NonManifoldEdge { a, b, .. } => (vec![], vec![a as usize, b as usize]),
         MeshError::InconsistentOrientation { a, b, t1, t2 } => (vec![t1, t2], vec![a as usize, b as usize]),

@@ -5,6 +5,7 @@
 
 pub mod generate;
 mod hull;
+pub mod intersect;
 pub mod io;
 pub mod quality;
 pub mod topology;
@@ -54,8 +55,12 @@ pub enum MeshError {
     InwardOrientation { volume: f64 },
     #[error("vertex {vertex} has a non-finite coordinate")]
     NonFiniteVertex { vertex: usize },
-    #[error("triangle {triangle} has zero area")]
-    DegenerateTriangle { triangle: usize },
+    #[error("triangle {triangle} has zero area (to round-off: {area:.3e} for a longest edge of {longest:.3e})")]
+    DegenerateTriangle { triangle: usize, area: f64, longest: f64 },
+    #[error("triangles {t1} {v1:?} and {t2} {v2:?} cross each other: the surface intersects itself")]
+    SelfIntersection { t1: usize, v1: [u32; 3], t2: usize, v2: [u32; 3] },
+    #[error("the triangles enclose no volume (all vertices in one plane?)")]
+    ZeroVolume,
     #[error("{0}")]
     Generation(String),
     #[error("{path}:{line}: {message}")]
@@ -67,6 +72,10 @@ pub enum MeshError {
     #[error("{path}: {error}{note}")]
     InFile { path: String, error: Box<MeshError>, note: String },
 }
+
+/// A triangle whose area is below this fraction of its longest edge squared is degenerate
+/// (its vertices are collinear to round-off; an equilateral triangle has 0.43).
+pub const DEGENERATE_AREA: f64 = 1e-12;
 
 impl Mesh {
     pub fn nv(&self) -> usize {
@@ -97,13 +106,23 @@ impl Mesh {
         let topo = Topology::build(self.nv(), &self.triangles)?;
         for (t, tri) in self.triangles.iter().enumerate() {
             let [a, b, c] = tri.map(|i| &self.vertices[i as usize]);
-            if triangle_area(a, b, c) <= 0.0 {
-                return Err(MeshError::DegenerateTriangle { triangle: t });
+            let area = triangle_area(a, b, c);
+            let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+            // Zero to round-off: the cross product of two edges cancels to its last digits.
+            if !(area > DEGENERATE_AREA * longest * longest) {
+                return Err(MeshError::DegenerateTriangle { triangle: t, area, longest });
             }
         }
         let volume = self.volume();
-        if volume <= 0.0 {
+        let scale = self.vertices.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        if volume.abs() <= DEGENERATE_AREA * scale.powi(3) {
+            return Err(MeshError::ZeroVolume);
+        }
+        if volume < 0.0 {
             return Err(MeshError::InwardOrientation { volume });
+        }
+        if let Some((t1, t2)) = intersect::first_crossing(&self.vertices, &self.triangles) {
+            return Err(MeshError::SelfIntersection { t1, v1: self.triangles[t1], t2, v2: self.triangles[t2] });
         }
         Ok(topo)
     }

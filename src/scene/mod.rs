@@ -8,6 +8,7 @@
 //! The five built-in scenes are the files in `scenes/`, compiled in, so `rbc gen stretching`
 //! needs no file and `scenes/stretching.toml` is a starting point for one's own.
 
+pub mod budget;
 pub mod check;
 pub mod model;
 pub mod spec;
@@ -40,6 +41,9 @@ pub enum SceneError {
     Io(String),
     #[error("building the scene: {0}")]
     Engine(String),
+    /// A failure while the scene runs (the message names the step or the stage).
+    #[error("{0}")]
+    Run(String),
 }
 
 impl SceneError {

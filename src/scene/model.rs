@@ -205,6 +205,7 @@ impl Model {
         let scene = &sourced.scene;
         let invalid = |field: &str, message: String| sourced.invalid(field, message);
         super::validate::check(sourced)?;
+        super::budget::check(sourced)?;
 
         let units = Units::new(scene.units.unit_match()).map_err(|e| invalid("units", e.to_string()))?;
         let per_um = 1e-6 / units.scale(Quantity::Length);
@@ -214,11 +215,19 @@ impl Model {
         let c = &scene.cell;
         let mut mesh: Mesh = match (&c.nv, &c.mesh, given) {
             (None, Some(_), Some(mesh)) => mesh,
-            (Some(nv), None, None) => generate::biconcave(*nv).map_err(|e| invalid("cell.nv", e.to_string()))?,
+            (Some(nv), None, None) => generate::biconcave_with_progress(*nv, &mut generate::stderr_progress(*nv)).map_err(|e| invalid("cell.nv", e.to_string()))?,
             (None, Some(path), None) => {
                 let path = sourced.relative(path);
-                mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: true })
-                    .map_err(|e| invalid("cell.mesh", e.to_string()))?
+                // Inward meshes are refused as by `rbc mesh`, which can reverse them.
+                mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: false }).map_err(|e| {
+                    let hint = match &e {
+                        crate::mesh::MeshError::InFile { error, .. } if matches!(**error, crate::mesh::MeshError::InwardOrientation { .. }) => {
+                            format!("; reverse its triangles with `rbc mesh --input {} --flip-inward -o outward.off`", path.display())
+                        }
+                        _ => String::new(),
+                    };
+                    invalid("cell.mesh", format!("{e}{hint}"))
+                })?
             }
             (Some(_), _, Some(_)) => return Err(invalid("cell.nv", "a mesh given in memory replaces cell.mesh; cell.nv must be unset".into())),
             _ => unreachable!("validate::check requires exactly one of cell.nv and cell.mesh"),
@@ -352,8 +361,8 @@ impl Model {
             ));
         }
 
-        let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um);
-        let (load, protocol) = load_and_protocol(scene, &membrane, kind, &units, per_um)?;
+        let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um).map_err(|(field, m)| invalid(field, m))?;
+        let (load, protocol) = load_and_protocol(sourced, &membrane, kind, &units, per_um)?;
 
         // Particles: membrane (thermal velocities in dynamic scenes), then fluid and walls.
         let masses = vec![MASS; types::COUNT as usize];
@@ -500,7 +509,8 @@ fn pair_table(fluid: Option<Fluid>, kbt: f64) -> Result<Dpd, crate::kernels::Ker
 
 /// Membrane ids whose mesh vertex is among those of the experiment's held set; both networks
 /// of a two-component cell are held at a held vertex.
-fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, per_um: f64) -> Vec<u32> {
+/// An attachment that does not fit the cell's contact with the wall is an error naming its field.
+fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, per_um: f64) -> Result<Vec<u32>, (&'static str, String)> {
     let nv = match kind {
         CellKind::TwoComponent => membrane.positions.len() / 2,
         CellKind::OneComponent => membrane.positions.len(),
@@ -521,7 +531,24 @@ fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, p
             // (+x) drags the cell downstream of it.
             let anchor = *low.iter().min_by(|&&a, &&b| x[a].x.total_cmp(&x[b].x).then(a.cmp(&b))).unwrap();
             let distance = |k: usize| (x[k] - x[anchor]).norm();
+            // The farthest the attachment can reach within the contact layer, plus one mean
+            // edge of slack for the vertex nearest its end.
+            let span = low.iter().map(|&k| distance(k)).fold(0.0, f64::max);
+            let edge = span / (low.len() as f64).sqrt().max(1.0);
+            let reach_um = (span + edge) / per_um;
             match attachment {
+                Attachment::Line { length } if *length > reach_um => {
+                    return Err(("experiment.attachment.length", format!(
+                        "{length} µm is longer than the cell's contact with the wall, which spans {:.3} µm from the upstream anchor: the far end would not be held where asked",
+                        span / per_um
+                    )))
+                }
+                Attachment::Disc { diameter } if diameter / 2.0 > reach_um => {
+                    return Err(("experiment.attachment.diameter", format!(
+                        "{diameter} µm is wider than the cell's contact with the wall, which spans {:.3} µm from the upstream anchor",
+                        span / per_um
+                    )))
+                }
                 Attachment::Line { length } => {
                     let l = length * per_um;
                     let other = *low
@@ -546,11 +573,11 @@ fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, p
     }
     ids.sort_unstable();
     ids.dedup();
-    ids
+    Ok(ids)
 }
 
 fn load_and_protocol(
-    scene: &Scene,
+    sourced: &SourcedScene,
     membrane: &Membrane,
     kind: CellKind,
     units: &Units,
@@ -562,6 +589,7 @@ fn load_and_protocol(
     };
     // The surface the loads act on: the bilayer (or the single network).
     let x = &membrane.positions[..nv];
+    let scene = &sourced.scene;
     let run = &scene.run;
     let dynamics = || Protocol::Dynamics { dt: run.dt.unwrap_or_default(), steps: run.steps.unwrap_or_default() };
     let quasi = |stages| Protocol::QuasiStatic { stages, minimize: run.minimize.expect("validated") };
@@ -581,6 +609,19 @@ fn load_and_protocol(
                 let tip = x[extreme(sign)];
                 (0..nv).filter(|&k| (x[k] - tip).norm() <= patch_diameter * per_um / 2.0).map(|k| (k + partner) as u32).collect()
             };
+            let (minus, plus) = (patch(-1.0), patch(1.0));
+            // Beads that share vertices pull them both ways: the forces cancel there and the
+            // cell is stretched by less than the scene says.
+            if let Some(shared) = minus.iter().find(|k| plus.contains(k)) {
+                let length = (x[extreme(1.0)].x - x[extreme(-1.0)].x) / per_um;
+                return Err(sourced.invalid(
+                    "experiment.patch_diameter",
+                    format!(
+                        "{patch_diameter} µm: the two bead patches share atoms (atom {} among them) on a cell {length:.3} µm long; their forces would cancel there. Use a diameter well below the cell's length",
+                        shared + FIRST_ID
+                    ),
+                ));
+            }
             let stages = forces
                 .iter()
                 .map(|&f| Stage {
@@ -590,12 +631,22 @@ fn load_and_protocol(
                     load_physical: f,
                 })
                 .collect();
-            (Load::Patches { minus: patch(-1.0), plus: patch(1.0) }, quasi(stages))
+            (Load::Patches { minus, plus }, quasi(stages))
         }
         Experiment::Micropipette { pipette_radius, pressures, swelling, .. } => {
             let radius = pipette_radius * per_um;
             let (rim, contact_range) = (PIPETTE_RIM_PER_RADIUS * radius, PIPETTE_CONTACT_RANGE_PER_RADIUS * radius);
             let centre = x.iter().sum::<Vec3>() / nv as f64;
+            // The pipette along +x holds a part of the rim; one as wide as the cell across
+            // (y, z) would swallow it whole.
+            let across = |a: usize| x.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max) - x.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min);
+            let half_width = across(1).max(across(2)) / 2.0;
+            if radius >= half_width {
+                return Err(sourced.invalid(
+                    "experiment.pipette_radius",
+                    format!("{pipette_radius} µm is not narrower than the cell, whose half-width across the pipette's axis is {:.3} µm", half_width / per_um),
+                ));
+            }
             let mouth_x = sealing_mouth(x, &centre, radius, rim, contact_range).ok_or_else(|| {
                 SceneError::Engine(format!("micropipette: no bilayer vertex lies near the glass of a pipette of radius {pipette_radius} µm on the cell's axis"))
             })?;

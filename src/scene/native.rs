@@ -119,6 +119,11 @@ fn engine(e: EngineError) -> SceneError {
     SceneError::Engine(e.to_string())
 }
 
+/// An error of the run itself (its message names the step), not of building it.
+fn running(e: EngineError) -> SceneError {
+    SceneError::Run(e.to_string())
+}
+
 /// The engine simulation of `model` on `threads` worker threads (see the module docs).
 pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError> {
     let dt = match model.protocol {
@@ -228,7 +233,7 @@ impl NativeRun {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(running)?;
                     step = to;
                     if step % every == 0 {
                         on(Event::Sample(&self.snapshot()));
@@ -253,7 +258,7 @@ impl NativeRun {
                             }));
                         }
                     })
-                    .map_err(|e| SceneError::Engine(format!("stage {} ({}): {e}", index + 1, stage.label)))?;
+                    .map_err(|e| SceneError::Run(format!("stage {} ({}): {e}", index + 1, stage.label)))?;
                     let mut snapshot = self.snapshot();
                     snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });
                     on(Event::Sample(&snapshot));

@@ -6,6 +6,13 @@
 use super::spec::*;
 use super::{SceneError, SourcedScene};
 
+/// The temperatures a scene may have (K): liquid water at atmospheric pressure.
+pub const TEMPERATURE_K: (f64, f64) = (273.15, 373.15);
+/// The largest timestep of a dynamic scene (model time units): Groot & Warren's bound for
+/// the DPD fluid (ρ = 3, a = 25 kBT, velocity Verlet with λ = 1/2), beyond which its
+/// temperature drifts by more than a few per cent.
+pub const MAX_DT: f64 = 0.06;
+
 /// Dynamic experiments run in fluid with a timestep; the others are quasi-static.
 pub fn is_dynamic(experiment: &Experiment) -> bool {
     matches!(experiment, Experiment::Fluctuations { .. } | Experiment::TankTreading { .. } | Experiment::ChannelFlow { .. })
@@ -119,6 +126,14 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
     for v in scene.domain.size {
         positive("domain.size", v)?;
     }
+    // The model's water-borne membrane and fluid (Table S1's parameters are measured between
+    // room and body temperature): liquid water at atmospheric pressure.
+    if !(TEMPERATURE_K.0..=TEMPERATURE_K.1).contains(&u.temperature) {
+        return err(
+            "units.temperature",
+            format!("{} K is outside {} to {} K, where the cell's water is liquid (the experiments are at 296 to 314 K)", u.temperature, TEMPERATURE_K.0, TEMPERATURE_K.1),
+        );
+    }
 
     // Fluid where the experiment is dynamic, none where it is quasi-static.
     let dynamic = is_dynamic(&scene.experiment);
@@ -186,7 +201,15 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
     if dynamic {
         match r.dt {
             None => return err("run.dt", format!("{kind} is dynamic: give the timestep dt (model time units)")),
-            Some(dt) => positive("run.dt", dt)?,
+            Some(dt) => {
+                positive("run.dt", dt)?;
+                if dt > MAX_DT {
+                    return err(
+                        "run.dt",
+                        format!("{dt} model time units is beyond {MAX_DT}, where velocity-Verlet DPD no longer holds its temperature (Groot & Warren 1997, J. Chem. Phys. 107, 4423); the stiff membrane terms (kl = kv = 5000) need Δt ≤ 0.01"),
+                    );
+                }
+            }
         }
         if !r.steps.is_some_and(|n| n > 0) {
             return err("run.steps", format!("{kind} is dynamic: give steps ≥ 1"));
