@@ -188,19 +188,13 @@ fn parse_off(text: &str, name: &str) -> Result<Parsed, MeshError> {
     if let Some(&ne) = counts.get(2) {
         count(name, counts_line, Some(ne), "edge count")?;
     }
-    // A vertex line takes at least 6 bytes (`0 0 0` and its end) and a face line 8, so the
-    // counts are refused before anything is allocated for them when the file cannot hold them.
-    if nv.saturating_mul(6).saturating_add(nf.saturating_mul(8)) > text.len() {
-        return Err(parse_error(
-            name,
-            counts_line,
-            format!("the header announces {nv} vertices and {nf} faces, more than the file's {} bytes can hold", text.len()),
-        ));
-    }
-
+    // A vertex line takes at least 6 bytes (`0 0 0` and its end) and a face line 8: the
+    // capacities are bounded by what the file can hold, so an absurd header allocates nothing
+    // and fails at the line where the file ends.
+    let (nv_fit, nf_fit) = (nv.min(text.len() / 6), nf.min(text.len() / 8));
     let mut last_line = counts_line;
-    let mut vertices = Vec::with_capacity(nv);
-    let mut vertex_lines = Vec::with_capacity(nv);
+    let mut vertices = Vec::with_capacity(nv_fit);
+    let mut vertex_lines = Vec::with_capacity(nv_fit);
     for k in 0..nv {
         let (l, content) = lines.next().ok_or_else(|| {
             parse_error(name, last_line, format!("the file ends after {k} of its {nv} vertices"))
@@ -215,8 +209,8 @@ fn parse_off(text: &str, name: &str) -> Result<Parsed, MeshError> {
         vertex_lines.push(l);
     }
 
-    let mut triangles = Vec::with_capacity(nf);
-    let mut face_lines = Vec::with_capacity(nf);
+    let mut triangles = Vec::with_capacity(nf_fit);
+    let mut face_lines = Vec::with_capacity(nf_fit);
     for k in 0..nf {
         let (l, content) = lines
             .next()

@@ -80,12 +80,22 @@ impl SourcedScene {
             return SourcedScene::parse(text, &format!("builtin:{name}"), Path::new("."));
         }
         let path = Path::new(name_or_path);
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let bytes = std::fs::read(path).map_err(|e| {
             let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
             SceneError::Io(format!(
                 "{name_or_path}: not a built-in scene ({}) and not a readable file: {e}",
                 names.join(", ")
             ))
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let before = &e.as_bytes()[..at];
+            let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+            let column = at - before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1) + 1;
+            SceneError::Parse {
+                source_name: name_or_path.to_string(),
+                message: format!("line {line}, column {column} (byte {at}, 0x{:02x}): the file is not UTF-8 text; save it as UTF-8", e.as_bytes()[at]),
+            }
         })?;
         SourcedScene::parse(&text, name_or_path, path.parent().unwrap_or(Path::new(".")))
     }
@@ -116,10 +126,78 @@ fn pinpoint(text: &str, e: toml::de::Error) -> String {
             (k == key).then_some(n + 1)
         })
     });
-    match key_line {
-        Some(n) => format!("line {n}: {}\n{message}", e.message()),
-        None => message,
+    if let Some(n) = key_line {
+        return format!("line {n}: {}\n{message}", e.message());
     }
+    // The 1-based line where the span starts (the table header the parser names).
+    let span_line = e.span().map(|s| text.as_bytes()[..s.start.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1);
+    if let Some((n, field)) = span_line.and_then(|l| offending_value(text, l, e.message())) {
+        return format!("line {n}: field `{field}`: {}\n{message}", e.message());
+    }
+    if let Some(note) = span_line.and_then(|l| partial_units(text, l, e.message())) {
+        return format!("{note}\n{message}");
+    }
+    message
+}
+
+/// The line and dotted field of the value a type error quotes (`invalid type: string "2.5",
+/// expected f64`) within the table starting at `table_line`, where the parser names only the
+/// table (values inside an inline table or an array of a tagged table such as `[experiment]`).
+fn offending_value(text: &str, table_line: usize, message: &str) -> Option<(usize, String)> {
+    let rest = message.strip_prefix("invalid type: ")?;
+    let literal = match rest.find(['"', '`']) {
+        Some(i) if rest[i..].starts_with('"') => {
+            let end = rest[i + 1..].find('"')?;
+            format!("\"{}\"", &rest[i + 1..i + 1 + end])
+        }
+        Some(i) => {
+            let end = rest[i + 1..].find('`')?;
+            rest[i + 1..i + 1 + end].to_string()
+        }
+        None => return None,
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let header = lines.get(table_line - 1)?.trim();
+    let table = header.strip_prefix('[')?.strip_suffix(']')?.trim().to_string();
+    for (n, raw) in lines.iter().enumerate().skip(table_line) {
+        let line = raw.split('#').next().unwrap_or("");
+        if line.trim_start().starts_with('[') {
+            break;
+        }
+        let Some(at) = line.find(&literal) else { continue };
+        // The key is the word before the last `=` ahead of the value.
+        let before = &line[..at];
+        let eq = before.rfind('=')?;
+        let key = before[..eq].trim_end().rsplit(|c: char| c == '{' || c == ',' || c.is_whitespace()).next()?.trim();
+        let outer = line.split_once('=').map(|(k, _)| k.trim()).filter(|k| *k != key);
+        let field = match outer {
+            Some(o) => format!("{table}.{o}.{key}"),
+            None => format!("{table}.{key}"),
+        };
+        return Some((n + 1, field));
+    }
+    None
+}
+
+/// `[units]` is all or nothing: a missing field there is explained with the whole list.
+fn partial_units(text: &str, table_line: usize, message: &str) -> Option<String> {
+    message.strip_prefix("missing field `")?;
+    let lines: Vec<&str> = text.lines().collect();
+    if lines.get(table_line - 1)?.split('#').next()?.trim() != "[units]" {
+        return None;
+    }
+    const FIELDS: [&str; 7] = ["diameter_model", "diameter", "shear_modulus_model", "shear_modulus", "viscosity_model", "viscosity", "temperature"];
+    let given: Vec<&str> = lines[table_line..]
+        .iter()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .take_while(|l| !l.starts_with('['))
+        .filter_map(|l| l.split_once('=').map(|(k, _)| k.trim()))
+        .collect();
+    let missing: Vec<&str> = FIELDS.iter().copied().filter(|f| !given.contains(f)).collect();
+    Some(format!(
+        "line {table_line}: [units] is all or nothing: it replaces the paper's match as a whole, so all 7 fields are needed (missing: {}); or remove [units] for the default match",
+        missing.join(", ")
+    ))
 }
 
 /// The 1-based line of a dotted key `table.key` (or of `[table]` for a bare table name) in
