@@ -210,6 +210,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
         f.flush()?;
         written.push(path);
+        let png = dir.join("profiles.png");
+        match plot::line_chart(&png, &crate::observe::micropipette::profile_plot(&model.scene.name, profiles), (1000, 650)) {
+            Ok(()) => written.push(png),
+            Err(e) => eprintln!("no profiles plot: {e}"),
+        }
     }
     let png = dir.join(format!("{}.png", model.scene.name));
     match plot::line_chart(&png, &observer.plot_data(&model), (1000, 650)) {

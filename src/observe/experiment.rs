@@ -16,6 +16,7 @@
 //!   bilayer–cytoskeleton connection force (pN) and the broken connections.
 
 use super::measure::{self, RotationTracker};
+use super::micropipette::{self, Aspiration, PipetteFrame};
 use super::Table;
 use crate::kernels::coupling::{project, CouplingMap};
 use crate::mesh::Topology;
@@ -41,7 +42,9 @@ struct Connections {
 
 enum Kind {
     Stretching,
-    Micropipette { mouth: Vec3, axis: Vec3, radius: f64 },
+    /// The pipette and the mean bilayer edge of the start (model lengths), and each stage's
+    /// result (µm).
+    Micropipette { frame: PipetteFrame, mean_edge: f64, stages: Vec<Aspiration> },
     Fluctuations { top: Vec<usize>, start_height: f64, heights: Vec<Vec<f64>> },
     TankTreading { rotation: RotationTracker },
     ChannelFlow { start_length: f64, connections: Option<Connections> },
@@ -70,8 +73,26 @@ impl Observer {
                 None,
             ),
             (Experiment::Micropipette { .. }, Load::Pipette { mouth, axis, radius, .. }) => (
-                Kind::Micropipette { mouth: *mouth, axis: axis.normalize(), radius: *radius },
-                &["stage", "pressure_Pa", "target_volume_ratio", "aspiration_length_um", "length_over_radius", "volume_ratio", "iterations"],
+                Kind::Micropipette {
+                    frame: PipetteFrame { mouth: *mouth, axis: axis.normalize(), radius: *radius },
+                    mean_edge: micropipette::mean_edge(&model.membrane.positions, surface(model).1),
+                    stages: Vec::new(),
+                },
+                &[
+                    "stage",
+                    "pressure_Pa",
+                    "target_volume_ratio",
+                    "aspiration_length_um",
+                    "length_over_radius",
+                    "volume_ratio",
+                    "iterations",
+                    "cytoskeleton_length_um",
+                    "cytoskeleton_reach",
+                    "cap_cytoskeleton_area_ratio",
+                    "cap_bilayer_area_ratio",
+                    "entrance_cytoskeleton_area_ratio",
+                    "entrance_bilayer_area_ratio",
+                ],
                 Some(Table::new(&["stage", "pressure_Pa", "axial_position_um", "cytoskeleton_area_ratio", "bilayer_area_ratio"])),
             ),
             (Experiment::Micropipette { .. }, _) => {
@@ -115,6 +136,15 @@ impl Observer {
         self.profiles.as_ref()
     }
 
+    /// Micropipette: each finished stage's aspiration (lengths in µm), for the
+    /// run's machine-readable summary.
+    pub fn aspirations(&self) -> Option<&[Aspiration]> {
+        match &self.kind {
+            Kind::Micropipette { stages, .. } => Some(stages),
+            _ => None,
+        }
+    }
+
     /// Fluctuations: per sample, the heights (model lengths) of the sampled top-surface
     /// vertices, for statistics over the samples (`rbc sweep`'s block errors).
     pub fn top_heights(&self) -> Option<&[Vec<f64>]> {
@@ -156,19 +186,16 @@ impl Observer {
                     o.minimize.iterations as f64,
                 ]
             }
-            Kind::Micropipette { mouth, axis, radius, .. } => {
+            Kind::Micropipette { frame, stages, .. } => {
                 let o = s.stage.as_ref()?;
-                let axial = |p: &Vec3| (p - *mouth).dot(axis);
-                let length = x.iter().map(axial).fold(f64::NEG_INFINITY, f64::max);
+                let axial = |p: &Vec3| frame.axial(p);
+                let (cyto, bilayer) = surface(model);
+                let a = micropipette::measure(frame, &s.x, cyto, bilayer).scaled(self.per_um);
+                stages.push(a);
                 if let Some(profiles) = &mut self.profiles {
                     let lo = x.iter().map(axial).fold(f64::INFINITY, f64::min);
-                    let width = 0.5 * *radius;
-                    let bins = (((length - lo) / width).ceil() as usize).max(1);
-                    let m = &model.membrane;
-                    let (cyto, bilayer) = match model.kind {
-                        CellKind::TwoComponent => (&m.cytoskeleton, &m.bilayer),
-                        CellKind::OneComponent => (&m.combined, &m.combined),
-                    };
+                    let width = 0.5 * frame.radius;
+                    let bins = ((((a.length * self.per_um) - lo) / width).ceil() as usize).max(1);
                     let ratio = |n: &crate::model::cell::Network| measure::area_ratio_profile(&s.x, &n.triangles, &n.triangle_a0, axial, lo, width, bins);
                     let (rc, rb) = (ratio(cyto), ratio(bilayer));
                     for k in 0..bins {
@@ -181,10 +208,16 @@ impl Observer {
                     (o.index + 1) as f64,
                     o.stage.load_physical,
                     o.stage.volume_ratio,
-                    um(length),
-                    length / *radius,
+                    a.length,
+                    a.length_over_radius,
                     volume_ratio,
                     o.minimize.iterations as f64,
+                    a.cytoskeleton_length,
+                    a.cytoskeleton_reach,
+                    a.cap.cytoskeleton,
+                    a.cap.bilayer,
+                    a.entrance.cytoskeleton,
+                    a.entrance.bilayer,
                 ]
             }
             Kind::Fluctuations { top, start_height, heights } => {
@@ -250,10 +283,25 @@ impl Observer {
                 .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
                 .map(|(f, (a, tr))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm"))
                 .collect(),
-            Kind::Micropipette { radius, .. } => {
-                let mut lines = vec![format!("pipette radius Rp = {:.3} µm", *radius / self.per_um)];
-                for row in &t.rows {
-                    lines.push(format!("ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3})", row[1], row[3], row[4]));
+            Kind::Micropipette { frame, mean_edge, stages } => {
+                let rp = frame.radius / self.per_um;
+                let mut lines = vec![format!(
+                    "pipette radius Rp = {rp:.3} µm; mean bilayer edge {:.3} µm: {:.1} edges across the diameter 2Rp",
+                    mean_edge / self.per_um,
+                    2.0 * frame.radius / mean_edge
+                )];
+                for (row, a) in t.rows.iter().zip(stages) {
+                    lines.push(format!(
+                        "ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3}), cytoskeleton to {:.0} % of L; A/A0 cap {:.3} (cytoskeleton) {:.3} (bilayer), entrance {:.3} {:.3}",
+                        row[1],
+                        row[3],
+                        row[4],
+                        100.0 * a.cytoskeleton_reach,
+                        a.cap.cytoskeleton,
+                        a.cap.bilayer,
+                        a.entrance.cytoskeleton,
+                        a.entrance.bilayer
+                    ));
                 }
                 lines
             }
@@ -318,12 +366,22 @@ impl Observer {
                 y_label: "diameter (µm)".into(),
                 series: vec![series("axial D_A", col("force_pN"), col("axial_diameter_um")), series("transverse D_T", col("force_pN"), col("transverse_diameter_um"))],
             },
-            Kind::Micropipette { .. } => PlotData {
-                title: format!("{name}: aspiration length against suction"),
-                x_label: "suction pressure ΔP (Pa)".into(),
-                y_label: "aspiration length L (µm)".into(),
-                series: vec![series("L", col("pressure_Pa"), col("aspiration_length_um"))],
-            },
+            Kind::Micropipette { frame, .. } => {
+                let pressure = col("pressure_Pa");
+                let (rp, mu) = (frame.radius / self.per_um, shear_modulus_pn_per_um(model));
+                // From the unloaded stage's L (the swollen cap bulges into the mouth already; none: no line).
+                let start = pressure.iter().zip(col("aspiration_length_um")).find(|(p, _)| **p == 0.0).map_or(f64::NAN, |(_, l)| l);
+                let theory = pressure.iter().map(|&p| start + micropipette::half_space_length(p, rp, mu)).collect();
+                PlotData {
+                    title: format!("{name}: aspiration length against suction"),
+                    x_label: "suction pressure ΔP (Pa)".into(),
+                    y_label: "aspiration length L (µm)".into(),
+                    series: vec![
+                        series("L", pressure.clone(), col("aspiration_length_um")),
+                        series(&format!("L(0) + Theret et al. 1988 (Φ = {}, µs = {mu:.2} pN/µm)", micropipette::WALL_FUNCTION), pressure, theory),
+                    ],
+                }
+            }
             Kind::Fluctuations { .. } => PlotData {
                 title: format!("{name}: top-surface height"),
                 x_label: "time (s)".into(),
@@ -373,6 +431,21 @@ fn height_rms(heights: &[Vec<f64>]) -> f64 {
         sum += heights.iter().map(|h| (h[k] - m).powi(2)).sum::<f64>();
     }
     (sum / (n * first.len() as f64)).sqrt()
+}
+
+/// The shear modulus µs of the cell's spring network (pN/µm).
+fn shear_modulus_pn_per_um(model: &Model) -> f64 {
+    let mu = model.params.two().map(|p| p.cytoskeleton.shear_modulus).or(model.params.one().map(|p| p.network.shear_modulus));
+    mu.map_or(f64::NAN, |m| model.units.to_si(Quantity::Tension, m) * 1e6)
+}
+
+/// The cytoskeleton and the bilayer of `model` (both the single network of a one-component cell).
+fn surface(model: &Model) -> (&crate::model::cell::Network, &crate::model::cell::Network) {
+    let m = &model.membrane;
+    match model.kind {
+        CellKind::TwoComponent => (&m.cytoskeleton, &m.bilayer),
+        CellKind::OneComponent => (&m.combined, &m.combined),
+    }
 }
 
 /// The connections of a one-cell two-component model, with the search the coupling kernel

@@ -12,6 +12,7 @@
 pub mod dump;
 pub mod experiment;
 pub mod measure;
+pub mod micropipette;
 pub mod plot;
 pub mod thermo;
 
