@@ -69,7 +69,8 @@ fn positions_and_velocities_round_trip_exactly() {
 }
 
 /// Table S1 in the decks: no fluid or pair style in the quasi-static scenes, membrane viscosity
-/// and coupling friction only in tank-treading, breaking only in channel flow.
+/// only in tank-treading, coupling friction in tank-treading and channel flow, breaking only in
+/// channel flow.
 #[test]
 fn decks_hold_only_their_scenes_terms() {
     let has = |d: &Deck, text: &str| d.input.lines().any(|l| !l.starts_with('#') && l.contains(text));
@@ -82,7 +83,7 @@ fn decks_hold_only_their_scenes_terms() {
     assert!(has(&tank, "bond_style      hybrid rbc/wlcpow rbc/visc") && has(&tank, "thermostat ${kBT} ${cbs} ${fbs}"));
     assert!(has(&tank, "pair_style      rbc/dpd") && !has(&tank, "sigma_bs"));
     let channel = deck("channel-flow", &DeckOptions::default());
-    assert!(has(&channel, "sigma_bs ${sigma_bs}") && !has(&channel, "rbc/visc") && !has(&channel, "thermostat"));
+    assert!(has(&channel, "sigma_bs ${sigma_bs}") && !has(&channel, "rbc/visc") && has(&channel, "thermostat ${kBT} ${cbs} ${fbs}"));
     let fluct = deck("fluctuations", &DeckOptions::default());
     assert!(!has(&fluct, "rbc/visc") && !has(&fluct, "thermostat") && has(&fluct, "group           held id"));
     for d in [&tank, &channel, &fluct] {

@@ -51,7 +51,7 @@ fn each_experiment_holds_only_the_terms_of_table_s1() {
     assert_eq!(terms("micropipette"), elastic);
     assert_eq!(terms("fluctuations"), elastic, "fluctuations: no viscosity, no friction (independent)");
     assert_eq!(terms("tank-treading"), MembraneTerms { coupling_dissipative: true, viscosity: true, ..elastic });
-    assert_eq!(terms("channel-flow"), MembraneTerms { coupling_breaking: true, ..elastic });
+    assert_eq!(terms("channel-flow"), MembraneTerms { coupling_breaking: true, coupling_dissipative: true, ..elastic });
 }
 
 #[test]
@@ -95,7 +95,7 @@ fn the_held_vertices_are_the_lowest_and_both_networks_are_held() {
     assert_eq!(free_below, 0);
     assert!(m.fixed.iter().all(|&k| m.initial.frozen[k as usize]));
     let c = Model::build(&SourcedScene::load("channel-flow").unwrap()).unwrap();
-    assert_eq!(c.fixed.len(), 4, "two attachment points, both networks");
+    assert_eq!(c.fixed.len(), 2, "two attachment points, on the bilayer only (tests/dynamic.rs)");
     let (a, b) = (x.len(), c.membrane.positions[c.fixed[1] as usize] - c.membrane.positions[c.fixed[0] as usize]);
     assert!(a > 0 && (b.norm() - 2.5).abs() < 0.6, "attachment points {} µm apart", b.norm());
 }

@@ -131,7 +131,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let nmembrane = model.nmembrane();
     let types: Vec<u32> = model.initial.types[..nmembrane].to_vec();
     let fluid = model.initial.len() - nmembrane;
-    let run_spec = model.scene.run;
+    let run_spec = &model.scene.run;
     let (thermo_every, dump_every) = (run_spec.thermo_every.max(1), run_spec.dump_every.max(1));
     match &model.protocol {
         Protocol::Dynamics { dt, steps: scene_steps } => eprintln!(
@@ -166,12 +166,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 
     let mut progress = ProgressLine { started: Instant::now(), last: None };
     let every = gcd(thermo_every, dump_every);
+    // The drivers sample the last step of a dynamic run too: it is recorded whatever its remainder.
+    let last_step = match &model.protocol {
+        Protocol::Dynamics { steps: scene_steps, .. } => model.scene.run.equilibrate + steps.unwrap_or(*scene_steps),
+        Protocol::QuasiStatic { .. } => u64::MAX,
+    };
     let handle = |event: Event| match event {
         Event::Sample(s) => {
             let step = s.thermo.step;
             let (is_thermo, is_frame) = match &s.stage {
                 Some(_) => (true, true),
-                None => (step % thermo_every == 0, step % dump_every == 0),
+                None => (step % thermo_every == 0 || step == last_step, step % dump_every == 0 || step == last_step),
             };
             if is_thermo {
                 if let Some(row) = observer.record(&model, s) {
@@ -210,6 +215,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
         f.flush()?;
         written.push(path);
+    }
+    for (stem, comment, table, chart) in observer.extra_outputs(&model) {
+        let path = dir.join(format!("{stem}.csv"));
+        let mut f = create(&path)?;
+        table.write_header(&mut f, &[format!("rbc run {}: {comment}", model.scene.name)])?;
+        table.rows.iter().try_for_each(|row| Table::write_row(&mut f, row))?;
+        f.flush()?;
+        written.push(path);
+        let png = dir.join(format!("{stem}.png"));
+        plot::line_chart(&png, &chart, (1000, 650)).map_or_else(|e| eprintln!("no plot {stem}: {e}"), |()| written.push(png));
     }
     let png = dir.join(format!("{}.png", model.scene.name));
     match plot::line_chart(&png, &observer.plot_data(&model), (1000, 650)) {

@@ -480,6 +480,9 @@ impl<'a> Plan<'a> {
             Protocol::Dynamics { dt, steps } => {
                 add("dt", *dt, format!("timestep, {}", phys(Quantity::Time, *dt, "µs", 1e6)));
                 add("steps", *steps as f64, "steps to run".into());
+                if model.scene.run.equilibrate > 0 {
+                    add("equilibrate", model.scene.run.equilibrate as f64, "relaxation steps before the sampled run".into());
+                }
             }
             Protocol::QuasiStatic { stages, minimize } => {
                 add("min_dt", FIRE_DT0, "initial FIRE timestep (LAMMPS's FIRE grows it to ten times this)".into());
@@ -678,6 +681,9 @@ impl<'a> Plan<'a> {
         writeln!(w, "# Membrane terms present: {}.", on.join(", ")).unwrap();
         writeln!(w, "# Left out (independent of this experiment in Table S1, or not in the model): {}.", if off.is_empty() { "none".to_string() } else { off.join(", ") }).unwrap();
         writeln!(w, "# Fluid: {}.", if model.fluid.is_some() { "DPD solvent (pair_style rbc/dpd)" } else { "none (membrane only, no pair style)" }).unwrap();
+        for line in crate::scene::regime::report(&model.scene, &model.units) {
+            writeln!(w, "# {line}").unwrap();
+        }
         if options.setup_only {
             writeln!(w, "# Setup only: the initial state is evaluated (run 0) and the protocol is left out.").unwrap();
         }
@@ -952,6 +958,10 @@ impl<'a> Plan<'a> {
                 w.push_str("# ---- dynamics: velocity Verlet; the DPD pairs and the membrane's own dissipative terms\n");
                 w.push_str("#      thermostat the system. Held vertices and wall particles are not integrated.\n");
                 w.push_str("fix             integrate mobile nve\n");
+                if model.scene.run.equilibrate > 0 {
+                    w.push_str("# the relaxation stage: the start shape and the fluid settle before the sampled run\n");
+                    w.push_str("run             ${equilibrate}\n");
+                }
                 w.push_str("run             ${steps}\n");
             }
             Protocol::QuasiStatic { stages, .. } => {

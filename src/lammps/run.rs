@@ -144,7 +144,7 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
                     lmp.command(&run).with_context(|| fail(&run))?;
                     setup_done = true;
                     step += chunk;
-                    if step % every == 0 {
+                    if step % every == 0 || step == total {
                         on(Event::Sample(&sampler.snapshot(&mut lmp)?));
                     }
                     on(Event::Progress(Progress::Step { step, steps: total }));

@@ -7,7 +7,7 @@
 //!   from the mouth along the axis) against the suction ΔP (Pa), and per stage the binned
 //!   cytoskeleton and bilayer area ratios `A/A0` along the axis ([`Observer::profiles`]);
 //! - fluctuations: the mean height of the top surface within `sample_radius` of the cell's
-//!   axis (nm, from its start) over time, and the RMS of each sampled vertex's height about
+//!   axis (nm, from the first sample) over time, and the RMS of each sampled vertex's height about
 //!   its own mean;
 //! - tank-treading: the mean rotation angle of the bilayer's material points about the cell
 //!   centre in the shear plane (x–z), the inclination of the cell's long axis to the flow
@@ -84,9 +84,9 @@ impl Observer {
                 if top.is_empty() {
                     return Err(SceneError::Engine(format!("{}: no top-surface vertex within {sample_radius} µm of the axis", model.source)));
                 }
-                let start_height = top.iter().map(|&k| x0[k].z).sum::<f64>() / top.len() as f64;
                 (
-                    Kind::Fluctuations { top, start_height, heights: Vec::new() },
+                    // The reference height is the first sample's, after the relaxation stage.
+                    Kind::Fluctuations { top, start_height: f64::NAN, heights: Vec::new() },
                     &["step", "time_s", "top_height_nm", "height_rms_nm", "membrane_temperature_over_kBT"],
                     None,
                 )
@@ -124,13 +124,31 @@ impl Observer {
         }
     }
 
+    /// Further tables of the run with their plots, as `(file stem, header comment, table,
+    /// plot)`: for fluctuations the RMS against the averaging window and the height
+    /// distribution ([`super::fluctuations`]).
+    pub fn extra_outputs(&self, model: &Model) -> Vec<(&'static str, String, Table, PlotData)> {
+        let Kind::Fluctuations { heights, .. } = &self.kind else { return Vec::new() };
+        let times = self.table.column("time_s").unwrap_or_default();
+        let sample_s = if times.len() > 1 { times[1] - times[0] } else { f64::NAN };
+        let nm = 1e3 / self.per_um;
+        let window = super::fluctuations::rms_against_window(heights, nm, sample_s);
+        let distribution = super::fluctuations::height_distribution(heights, nm);
+        let [pw, pd] = super::fluctuations::plots(&model.scene.name, &window, &distribution);
+        let after = format!("over the samples after the {:.0} % burn-in", BURN_IN * 100.0);
+        vec![
+            ("rms_window", format!("height RMS (nm) against the averaging window (s): mean and standard error over the blocks of that length, {after}"), window, pw),
+            ("height_distribution", format!("probability density (1/nm) of each top vertex's height about its own mean, {after}, with the Gaussian of the same variance"), distribution, pd),
+        ]
+    }
+
     /// Header comments of the table: what is measured, in which units.
     pub fn comments(&self, model: &Model) -> Vec<String> {
         let head = format!("rbc run {} (native engine): {}", model.scene.name, model.scene.description);
         let what = match &self.kind {
             Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0",
             Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth)",
-            Kind::Fluctuations { .. } => "top_height_nm: mean height of the top-surface bilayer vertices within sample_radius of the axis, from its start (nm); height_rms_nm: RMS of each such vertex's height about its own mean, over the samples so far (nm)",
+            Kind::Fluctuations { .. } => "top_height_nm: mean height of the top-surface bilayer vertices within sample_radius of the axis, from the first sample's (nm; after run.equilibrate); height_rms_nm: RMS of each such vertex's height about its own mean, over the samples so far (nm)",
             Kind::TankTreading { .. } => "rotation_angle_rad: mean angle turned by the bilayer's material points about the cell centre in the x-z plane (from +x toward +z; negative for this shear); inclination_deg: long axis against the flow (x) in the x-z plane; axes: extents along the principal axes (µm)",
             Kind::ChannelFlow { .. } => "length_um: extent along the flow (x); elongation: length / initial length; connection forces kbs·d (pN) over the connections at or below the strength σbs; connections_over_strength: kbs·d > σbs; broken_connections: as the engine counts them",
         };
@@ -190,6 +208,9 @@ impl Observer {
             Kind::Fluctuations { top, start_height, heights } => {
                 let h: Vec<f64> = top.iter().map(|&k| x[k].z).collect();
                 let mean = h.iter().sum::<f64>() / h.len() as f64;
+                if heights.is_empty() {
+                    *start_height = mean;
+                }
                 heights.push(h);
                 let nm = |l: f64| um(l) * 1e3;
                 vec![
@@ -286,6 +307,7 @@ impl Observer {
                     mean(&settled(col("axis_2_um"))),
                     mean(&settled(col("axis_3_um")))
                 ));
+                lines.extend(crate::scene::regime::report(&model.scene, &model.units));
                 lines
             }
             Kind::ChannelFlow { .. } => {
@@ -299,6 +321,7 @@ impl Observer {
                 if let Some(s) = strength {
                     lines.push(format!("connection strength σbs = {s:.3} pN"));
                 }
+                lines.extend(crate::scene::regime::report(&model.scene, &model.units));
                 lines
             }
         }

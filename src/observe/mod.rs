@@ -3,6 +3,7 @@
 //!
 //! - [`measure`]: geometry of a snapshot (extents, axes, binned area ratios, rotation).
 //! - [`experiment`]: what each experiment reports (experiments.md), one [`Observer`] per run.
+//! - [`fluctuations`]: the fluctuations' RMS against the averaging window and height distribution.
 //! - [`thermo`]: the generic columns (temperature, energies by term, area and volume, leaks).
 //! - [`plot`]: PNG line charts (plotters, with the font in `assets/`).
 //! - [`dump`]: LAMMPS-style text trajectory frames of the membrane.
@@ -11,6 +12,7 @@
 
 pub mod dump;
 pub mod experiment;
+pub mod fluctuations;
 pub mod measure;
 pub mod plot;
 pub mod thermo;

@@ -13,6 +13,7 @@ pub mod model;
 pub mod spec;
 pub mod validate;
 pub mod native;
+pub mod regime;
 
 pub use model::{CellParams, Fluid, Load, Model, Protocol, Stage, Walls};
 pub use spec::Scene;

@@ -352,8 +352,20 @@ impl Model {
             ));
         }
 
-        let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um);
+        let fixed = held_vertices(&scene.experiment, &membrane, kind, per_um, shape.area).map_err(|e| invalid("experiment.attachment", e))?;
         let (load, protocol) = load_and_protocol(scene, &membrane, kind, &units, per_um)?;
+        let r = &scene.run;
+        if r.equilibrate > 0 {
+            if !matches!(protocol, Protocol::Dynamics { .. }) {
+                return Err(invalid("run.equilibrate", "only dynamic scenes have a relaxation stage".into()));
+            }
+            if r.equilibrate % r.thermo_every != 0 || r.equilibrate % r.dump_every != 0 {
+                return Err(invalid(
+                    "run.equilibrate",
+                    format!("{} steps: a multiple of thermo_every ({}) and dump_every ({}), so that the samples after it fall where they would without it", r.equilibrate, r.thermo_every, r.dump_every),
+                ));
+            }
+        }
 
         // Particles: membrane (thermal velocities in dynamic scenes), then fluid and walls.
         let masses = vec![MASS; types::COUNT as usize];
@@ -457,7 +469,7 @@ pub fn terms_of(experiment: &Experiment, kind: CellKind) -> MembraneTerms {
     match experiment {
         Experiment::Stretching { .. } | Experiment::Micropipette { .. } | Experiment::Fluctuations { .. } => elastic,
         Experiment::TankTreading { .. } => MembraneTerms { coupling_dissipative: two, viscosity: true, ..elastic },
-        Experiment::ChannelFlow { .. } => MembraneTerms { coupling_breaking: two, ..elastic },
+        Experiment::ChannelFlow { .. } => MembraneTerms { coupling_breaking: two, coupling_dissipative: two, ..elastic },
     }
 }
 
@@ -498,9 +510,14 @@ fn pair_table(fluid: Option<Fluid>, kbt: f64) -> Result<Dpd, crate::kernels::Ker
     Dpd::new(kbt, COUNT as usize, &pairs)
 }
 
-/// Membrane ids whose mesh vertex is among those of the experiment's held set; both networks
-/// of a two-component cell are held at a held vertex.
-fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, per_um: f64) -> Vec<u32> {
+/// Vertices a disc attachment must hold: fewer do not resolve a disc (one vertex is a point).
+pub const MIN_DISC_VERTICES: usize = 3;
+
+/// Membrane ids whose mesh vertex is among those of the experiment's held set. The adhering
+/// cell (fluctuations) is held in both networks; the channel-flow attachment holds the bilayer
+/// only (experiments.md §4: the substrate binds the bilayer, and the dragged cytoskeleton
+/// pulls away from it through the breakable connections).
+fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, per_um: f64, area: f64) -> Result<Vec<u32>, String> {
     let nv = match kind {
         CellKind::TwoComponent => membrane.positions.len() / 2,
         CellKind::OneComponent => membrane.positions.len(),
@@ -534,19 +551,31 @@ fn held_vertices(experiment: &Experiment, membrane: &Membrane, kind: CellKind, p
                     ends
                 }
                 Attachment::Disc { diameter } => {
-                    low.iter().copied().filter(|&k| distance(k) <= diameter * per_um / 2.0).collect()
+                    // The bottom is nearly flat here, so the distance in space is the distance on
+                    // the surface to well under the vertex spacing.
+                    let disc: Vec<usize> = low.iter().copied().filter(|&k| distance(k) <= diameter * per_um / 2.0).collect();
+                    if disc.len() < MIN_DISC_VERTICES {
+                        let spacing = (area / nv as f64).sqrt() / per_um;
+                        return Err(format!(
+                            "a disc of {diameter} µm holds {} vertex(es) at Nv = {nv} (vertex spacing about {spacing:.2} µm); \
+                             at least {MIN_DISC_VERTICES} resolve it: raise cell.nv to about {:.0} or widen the disc",
+                            disc.len(),
+                            nv as f64 * (MIN_DISC_VERTICES as f64 * spacing * spacing) / (std::f64::consts::PI * diameter * diameter / 4.0)
+                        ));
+                    }
+                    disc
                 }
             }
         }
         _ => Vec::new(),
     };
     let mut ids: Vec<u32> = vertices.iter().map(|&k| k as u32).collect();
-    if kind == CellKind::TwoComponent {
+    if kind == CellKind::TwoComponent && matches!(experiment, Experiment::Fluctuations { .. }) {
         ids.extend(vertices.iter().map(|&k| (k + nv) as u32));
     }
     ids.sort_unstable();
     ids.dedup();
-    ids
+    Ok(ids)
 }
 
 fn load_and_protocol(

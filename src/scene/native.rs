@@ -212,25 +212,35 @@ impl NativeRun {
         Ok(())
     }
 
-    /// Runs `model`'s protocol: `steps` (default the scene's) steps with a sample at the start
-    /// and every `every` steps, or each stage (`steps` then overrides the iteration limit of
+    /// Runs `model`'s protocol: the scene's `equilibrate` steps unobserved, then `steps`
+    /// (default the scene's) with a sample at their start, every `every` steps and at the last
+    /// step, or each stage (`steps` then overrides the iteration limit of
     /// its minimisation) with a sample at its end.
     pub fn drive(&mut self, model: &Model, steps: Option<u64>, every: u64, mut on: impl FnMut(Event)) -> Result<(), SceneError> {
         match &model.protocol {
             Protocol::Dynamics { steps: scene_steps, .. } => {
-                let total = steps.unwrap_or(*scene_steps);
+                let relax = model.scene.run.equilibrate;
+                let total = relax + steps.unwrap_or(*scene_steps);
                 let every = every.max(1);
                 let report_every = (total / 200).max(1);
                 self.sim.setup().map_err(engine)?;
-                on(Event::Sample(&self.snapshot()));
+                // The relaxation stage: steps without samples.
                 let mut step = 0;
+                while step < relax {
+                    let to = ((step / report_every + 1) * report_every).min(relax);
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
+                    step = to;
+                    on(Event::Progress(Progress::Step { step, steps: total }));
+                }
+                on(Event::Sample(&self.snapshot()));
                 while step < total {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
                     self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
                     step = to;
-                    if step % every == 0 {
+                    // The last step is always sampled, whatever its remainder.
+                    if step % every == 0 || step == total {
                         on(Event::Sample(&self.snapshot()));
                     }
                     on(Event::Progress(Progress::Step { step, steps: total }));

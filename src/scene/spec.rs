@@ -184,6 +184,10 @@ pub struct FluidSpec {
     /// Cut-off rc (model lengths).
     #[serde(default = "default_rc")]
     pub cutoff: f64,
+    /// The measured shear viscosity of the outer fluid's set (model units, `rbc viscosity` at
+    /// the scene's a, γ_outer, s, ρ and kBT); the fluid regime uses it (docs/regime.md).
+    #[serde(default)]
+    pub viscosity_outer: Option<f64>,
 }
 
 fn default_density() -> f64 {
@@ -276,7 +280,7 @@ pub enum Attachment {
 }
 
 /// How the scene is run.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
     /// Timestep (model time units τ'; `rbc units` prints τ' in seconds). Dynamic scenes.
@@ -294,6 +298,14 @@ pub struct RunSpec {
     /// Trajectory frame every this many steps (or one per stage when quasi-static).
     #[serde(default = "default_dump")]
     pub dump_every: u64,
+    /// Runs a flow scene outside the fluid regime (Re, Ma or ηγ̇/K over 0.1): the reason,
+    /// repeated in the summary and the deck header (docs/regime.md).
+    #[serde(default)]
+    pub allow_regime: Option<String>,
+    /// Steps run before the first sample of a dynamic scene (the relaxation stage: the start
+    /// shape and the fluid settle, unobserved); a multiple of `thermo_every` and `dump_every`.
+    #[serde(default)]
+    pub equilibrate: u64,
 }
 
 fn default_thermo() -> u64 {

@@ -90,13 +90,14 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
     // Table S1: viscosities and friction only where the physics is dissipative, strength only
     // where connections break.
     let dissipative = matches!(scene.experiment, Experiment::TankTreading { .. });
-    for (field, set) in [
-        ("cell.coupling_friction", c.coupling_friction.is_some()),
-        ("cell.cytoskeleton_viscosity", c.cytoskeleton_viscosity.is_some()),
-        ("cell.bilayer_viscosity", c.bilayer_viscosity.is_some()),
+    let friction = dissipative || matches!(scene.experiment, Experiment::ChannelFlow { .. });
+    for (field, set, allowed, where_) in [
+        ("cell.coupling_friction", c.coupling_friction.is_some(), friction, "tank-treading and channel-flow"),
+        ("cell.cytoskeleton_viscosity", c.cytoskeleton_viscosity.is_some(), dissipative, "tank-treading"),
+        ("cell.bilayer_viscosity", c.bilayer_viscosity.is_some(), dissipative, "tank-treading"),
     ] {
-        if set && !dissipative {
-            return err(field, format!("Table S1 calls it independent of {kind}: the scene has no such term; allowed only in tank-treading"));
+        if set && !allowed {
+            return err(field, format!("Table S1 calls it independent of {kind}: the scene has no such term; allowed only in {where_}"));
         }
     }
     if c.coupling_strength.is_some() && !matches!(scene.experiment, Experiment::ChannelFlow { .. }) {
@@ -215,5 +216,5 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
     if r.dump_every == 0 {
         return err("run.dump_every", "must be ≥ 1".into());
     }
-    Ok(())
+    super::regime::check(s)
 }
