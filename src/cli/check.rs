@@ -18,8 +18,21 @@ pub struct CheckArgs {
     pub json: bool,
 }
 
-#[cfg(feature = "lammps")]
+/// With `--json`, a failure is printed as one JSON object `{"scene", "error"}` on standard
+/// output (and the message on standard error, with exit code 1).
 pub fn run(args: CheckArgs) -> anyhow::Result<()> {
+    let (scene, json) = (args.scene.clone(), args.json);
+    let result = checked(args);
+    // A report that was printed (and failed its thresholds) is the JSON output already.
+    let reported = result.as_ref().err().is_some_and(|e| e.downcast_ref::<Disagree>().is_some());
+    if let (Err(e), true, false) = (&result, json, reported) {
+        println!("{}", serde_json::json!({ "scene": scene, "passed": false, "error": format!("{e:#}") }));
+    }
+    result
+}
+
+#[cfg(feature = "lammps")]
+fn checked(args: CheckArgs) -> anyhow::Result<()> {
     use crate::scene::{Model, SourcedScene};
     let plugin = plugin_path(args.plugin)?;
     let model = Model::build(&SourcedScene::load(&args.scene)?)?;
@@ -30,10 +43,23 @@ pub fn run(args: CheckArgs) -> anyhow::Result<()> {
         print!("{}", report.table());
     }
     if !report.passed {
-        anyhow::bail!("{}: LAMMPS and the native engine disagree beyond the thresholds (docs/check.md)", args.scene);
+        return Err(Disagree(args.scene).into());
     }
     Ok(())
 }
+
+/// A check that ran and printed its report, which exceeds the thresholds.
+#[derive(Debug)]
+#[cfg_attr(not(feature = "lammps"), allow(dead_code))]
+struct Disagree(String);
+
+impl std::fmt::Display for Disagree {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: LAMMPS and the native engine disagree beyond the thresholds (docs/check.md)", self.0)
+    }
+}
+
+impl std::error::Error for Disagree {}
 
 /// The plugin `rbc check` and `rbc run --engine lammps` load: `given`, else
 /// `$RBC_LAMMPS_PLUGIN`, else `librbc_lammps_plugin.so` next to this executable.
@@ -53,7 +79,7 @@ pub fn plugin_path(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
 }
 
 #[cfg(not(feature = "lammps"))]
-pub fn run(_: CheckArgs) -> anyhow::Result<()> {
+fn checked(_: CheckArgs) -> anyhow::Result<()> {
     plugin_path(None).map(|_| ())
 }
 

@@ -26,6 +26,15 @@ impl Scratch {
     }
 }
 
+impl Scratch {
+    /// Keeps the folder (a failed LAMMPS run's deck, data file and log) and says where it is.
+    pub fn keep(self, e: anyhow::Error) -> anyhow::Error {
+        let dir = self.0.clone();
+        std::mem::forget(self);
+        e.context(format!("the deck, data file and LAMMPS log of this run are kept in {}", dir.display()))
+    }
+}
+
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
@@ -87,7 +96,10 @@ pub fn term_report(term: &str, lammps: &Model, native: &Model, plugin: &Path, st
     let scratch = Scratch::new(term)?;
     let options = DeckOptions { setup_only: true, setup_stage: stage, ..DeckOptions::default() };
     let deck = Deck::build(lammps, &options).with_context(|| format!("deck of the {term} term"))?;
-    let mut lmp = run_deck(&deck, scratch.path(), plugin, &[])?;
+    let mut lmp = match run_deck(&deck, scratch.path(), plugin, &[]) {
+        Ok(lmp) => lmp,
+        Err(e) => return Err(scratch.keep(e)),
+    };
     let (f_lammps, e_lammps) = lammps_forces(&mut lmp)?;
     drop(lmp);
     let (f_native, e_native) = native_forces(native, stage).with_context(|| format!("native {term} term"))?;
@@ -145,7 +157,9 @@ pub fn compare_trajectories(lammps: &Model, native: &Model, plugin: &Path) -> Re
     };
     let scratch = Scratch::new("trajectory")?;
     let mut in_lammps = Vec::new();
-    super::run::drive(&model, scratch.path(), plugin, steps, 1, |e| keep(&mut in_lammps, e))?;
+    if let Err(e) = super::run::drive(&model, scratch.path(), plugin, steps, 1, |e| keep(&mut in_lammps, e)) {
+        return Err(scratch.keep(e));
+    }
     let mut in_engine = Vec::new();
     native::simulation(&native_model, 1)?.drive(&native_model, steps, 1, |e| keep(&mut in_engine, e))?;
     if in_lammps.len() != in_engine.len() {
