@@ -39,9 +39,13 @@ fn run(model: &Model, steps: u64, every: u64) -> (Observer, Vec<Snapshot>, nativ
 fn assert_finite(model: &Model, observer: &Observer, snapshots: &[Snapshot], rows: usize) {
     let t = observer.table();
     assert_eq!(t.rows.len(), rows, "{}: rows", model.scene.name);
+    // The micropipette's cap and entrance ratios and the cytoskeleton's reach are NaN by
+    // definition until there is a tongue (src/observe/micropipette.rs).
+    let undefined_before_a_tongue = |c: &str| c.starts_with("cap_") || c.starts_with("entrance_") || c == "cytoskeleton_reach";
     for row in &t.rows {
         assert_eq!(row.len(), t.columns.len());
-        assert!(row.iter().all(|v| v.is_finite()), "{}: {:?} {row:?}", model.scene.name, t.columns);
+        let defined = row.iter().zip(&t.columns).filter(|(_, c)| !undefined_before_a_tongue(c));
+        assert!(defined.clone().all(|(v, _)| v.is_finite()), "{}: {:?} {row:?}", model.scene.name, t.columns);
     }
     for s in snapshots {
         let r = thermo::row(model, s);
@@ -173,14 +177,14 @@ fn micropipette_starts_swollen_holds_the_volume_and_reports_the_aspiration() {
         // A coarse mesh (edge ≈ 0.8 µm) needs a wider pipette than the scene's 0.75 µm, or the
         // tongue folds its few triangles.
         &[
-            ("nv = 500", "nv = 200"),
+            ("nv = 3000", "nv = 200"),
             ("pipette_radius = 0.75", "pipette_radius = 1.5"),
             ("pressures = [0.0, 20.0, 40.0, 60.0, 80.0, 100.0]", "pressures = [0.0, 50.0]"),
             ("swelling_stages = 4", "swelling_stages = 2"),
         ],
     );
     // The swelling is done at build: the start is at V/V0 = 1.2 (tests/micropipette.rs tests
-    // the aspiration itself at Nv = 500).
+    // the aspiration itself).
     let start = m.membrane.cell_volumes(&m.membrane.positions)[0] / m.shape.volume;
     assert!((start / 1.2 - 1.0).abs() < 0.005, "swollen start V/V0 = {start}");
     let (observer, snapshots, _) = run(&m, 4000, 1);
