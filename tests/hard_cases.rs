@@ -120,7 +120,7 @@ fn a_temperature_outside_liquid_water_is_refused() {
     let units = "[units]\ndiameter_model = 7.82\ndiameter = 7.82\nshear_modulus_model = 12.125\nshear_modulus = 4.725\n\
                  viscosity_model = 1.8\nviscosity = 6e-3\ntemperature = 1e-9\n\n[domain]";
     let e = build_error(&edited("fluctuations", &[("[domain]", units)]));
-    assert!(e.contains("units.temperature") && e.contains("1e-9 K"), "{e}");
+    assert!(e.contains("units.temperature") && e.contains("0.000000001 K is outside 273.15 to 373.15 K"), "{e}");
 }
 
 #[test]
@@ -240,6 +240,11 @@ fn outcome(text: &str, steps: u64) -> Result<(), String> {
         }
     });
     assert!(start.elapsed() < Duration::from_secs(120), "took {:?}", start.elapsed());
+    if let Err(e) = &result {
+        eprintln!("{}: error after {:.1} s: {e}", model.scene.name, start.elapsed().as_secs_f64());
+    } else {
+        eprintln!("{}: {steps} steps or iterations per stage ran in {:.1} s", model.scene.name, start.elapsed().as_secs_f64());
+    }
     result.map_err(|e| e.to_string())?;
     assert!(finite, "a NaN was carried on");
     Ok(())

@@ -69,7 +69,7 @@ impl EngineError {
     /// particles renamed to the engine ids `id_offset + membrane id`.
     pub fn with_atom_ids(self, id_offset: u32) -> EngineError {
         match self {
-            EngineError::Kernel { term, step, source } => {
+            EngineError::Kernel { term, step, source } if source.names_particles() => {
                 EngineError::Membrane { term, step, source: source.with_particle_offset(id_offset as usize) }
             }
             other => other,

@@ -110,6 +110,21 @@ pub enum KernelError {
 }
 
 impl KernelError {
+    /// Whether the error names particles by index (the variants [`Self::with_particle_offset`] renumbers).
+    pub fn names_particles(&self) -> bool {
+        use KernelError::*;
+        matches!(
+            self,
+            SpringAtFullExtension { .. }
+                | SpringCollapsed { .. }
+                | DegenerateTriangle { .. }
+                | InvertedTriangle { .. }
+                | ZeroSeparation { .. }
+                | CouplingDegenerateTriangle { .. }
+                | CouplingSearchNotConverged { .. }
+        )
+    }
+
     /// The same error with its particle indices (not its element numbers) raised by `offset`:
     /// the engine turns membrane indices into the atom ids of the deck and the trajectory.
     pub fn with_particle_offset(self, offset: usize) -> KernelError {

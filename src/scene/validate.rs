@@ -131,7 +131,7 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
     if !(TEMPERATURE_K.0..=TEMPERATURE_K.1).contains(&u.temperature) {
         return err(
             "units.temperature",
-            format!("{} K is outside {} to {} K, where the cell's water is liquid (the experiments are at 296 to 314 K)", u.temperature, TEMPERATURE_K.0, TEMPERATURE_K.1),
+            format!("{} K is outside {} to {} K, where the cell's water is liquid (the paper's are at 37 and 41 °C, 310.15 and 314.15 K)", u.temperature, TEMPERATURE_K.0, TEMPERATURE_K.1),
         );
     }
 

@@ -1,0 +1,56 @@
+//! The plugin side of the hard cases (issue 14, feature `lammps`): a data file without its
+//! `rbc_link` section is a LAMMPS ERROR naming the section (it ran with E_coupling = 0), a
+//! plugin the loader cannot open shows the loader's own reason (it showed only "Unrecognized
+//! bond style"), and a plugin built from other sources than `rbc` is refused, naming both
+//! build identifiers.
+
+mod lammps_common;
+
+use lammps_common::{plugin_path, scratch};
+use rbc::lammps::check::run_deck;
+use rbc::lammps::deck::{Deck, DeckOptions};
+use rbc::lammps::driver::check_plugin;
+use rbc::scene::{Model, SourcedScene, BUILTIN};
+use std::path::Path;
+
+const SUITE: &str = "lammps_hard_cases";
+
+#[test]
+fn a_data_file_without_rbc_link_is_an_error_naming_the_section() {
+    let text = BUILTIN.iter().find(|(n, _)| *n == "stretching").unwrap().1.replacen("nv = 500", "nv = 100", 1);
+    let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let mut deck = Deck::build(&model, &DeckOptions { setup_only: true, ..DeckOptions::default() }).unwrap();
+    // It is the data file's last section.
+    let start = deck.data.find("\nrbc_link\n").expect("the deck's data file has an rbc_link section");
+    deck.data.truncate(start + 1);
+    assert!(!deck.data.contains("rbc_link"));
+    let err = match run_deck(&deck, &scratch(SUITE, "no_link"), &plugin_path(), &[]) {
+        Ok(_) => panic!("LAMMPS ran a two-component cell without its coupling partners"),
+        Err(e) => format!("{e:#}"),
+    };
+    assert!(err.contains("rbc_link") && err.contains("no atom of group"), "{err}");
+}
+
+#[test]
+fn a_plugin_the_loader_cannot_open_shows_the_loaders_reason() {
+    let dir = scratch(SUITE, "bad_plugin");
+    let not_elf = dir.join("notaplugin.so");
+    std::fs::write(&not_elf, "not an ELF file").unwrap();
+    let err = check_plugin(&not_elf).unwrap_err().to_string();
+    assert!(err.contains("Open of file") && err.contains("notaplugin.so") && (err.contains("ELF") || err.contains("too short")), "{err}");
+}
+
+#[test]
+fn a_plugin_from_other_sources_is_refused_naming_both_builds() {
+    check_plugin(&plugin_path()).unwrap_or_else(|e| panic!("{e}"));
+    // The same plugin with one digit of its build identifier changed.
+    let mut bytes = std::fs::read(plugin_path()).unwrap();
+    let id = rbc::BUILD_ID.as_bytes();
+    let at = bytes.windows(id.len()).position(|w| w == id).expect("the plugin holds its build identifier");
+    let last = at + id.len() - 1;
+    bytes[last] = if bytes[last] == b'0' { b'1' } else { b'0' };
+    let other = scratch(SUITE, "other_build").join("librbc_lammps_plugin.so");
+    std::fs::write(&other, bytes).unwrap();
+    let err = check_plugin(&other).unwrap_err().to_string();
+    assert!(err.contains("built from other sources") && err.contains(rbc::BUILD_ID) && err.contains("plugin 0.1.0-"), "{err}");
+}
