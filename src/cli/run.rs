@@ -203,7 +203,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(profiles) = observer.profiles() {
         let path = dir.join("profiles.csv");
         let mut f = create(&path)?;
-        let comment = vec![format!("rbc run {}: area ratios A/A0 binned along the pipette axis (µm from the mouth), one block per stage", model.scene.name)];
+        let comment = vec![format!("rbc run {}: area ratios A/A0 binned along the pipette axis (µm from the mouth), one block per stage; a field is empty where its bin holds no triangle", model.scene.name)];
         profiles.write_header(&mut f, &comment)?;
         for row in &profiles.rows {
             Table::write_row(&mut f, row)?;

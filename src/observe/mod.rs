@@ -45,8 +45,10 @@ impl Table {
         writeln!(out, "{}", self.columns.join(","))
     }
 
+    /// One CSV row; a NaN (a value that does not exist, such as an empty bin's mean) is an
+    /// empty field, which CSV readers take as missing.
     pub fn write_row(out: &mut impl Write, row: &[f64]) -> std::io::Result<()> {
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.8e}")).collect();
+        let cells: Vec<String> = row.iter().map(|v| if v.is_nan() { String::new() } else { format!("{v:.8e}") }).collect();
         writeln!(out, "{}", cells.join(","))
     }
 }
