@@ -409,8 +409,9 @@ fn a_failed_plugin_load_is_an_error() {
     let not_a_plugin = scratch(SUITE, "bad_plugin").join("notaplugin.so");
     std::fs::write(&not_a_plugin, "not an ELF file").unwrap();
     let mut lmp = Lammps::open(&["-screen", "none", "-log", "none"]).unwrap();
+    // The loader's own reason, as `plugin load` would write it to the log.
     let err = lmp.load_plugin(&not_a_plugin, &[("bond", "rbc/none")]).unwrap_err().to_string();
-    assert!(err.contains("has no bond style rbc/none"), "{err}");
+    assert!(err.contains("Open of file") && err.contains("notaplugin.so"), "{err}");
     let err = lmp.load_plugin(&scratch(SUITE, "bad_plugin").join("absent.so"), &[]).unwrap_err().to_string();
     assert!(err.contains("does not exist"), "{err}");
 }

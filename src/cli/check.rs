@@ -75,7 +75,8 @@ pub fn plugin_path(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
             path.display()
         );
     }
-    Ok(path)
+    // Absolute: `plugin load` (dlopen) looks a bare file name up on the library path, not here.
+    Ok(std::path::absolute(&path)?)
 }
 
 #[cfg(not(feature = "lammps"))]

@@ -93,6 +93,8 @@ fn native_forces(model: &Model, stage: Option<usize>) -> Result<(Vec<Vec3>, f64)
 /// Step-0 forces of one term: the deck of `lammps` in LAMMPS against `native` on the engine
 /// (the same model, except in tests that prove the comparison can fail).
 pub fn term_report(term: &str, lammps: &Model, native: &Model, plugin: &Path, stage: Option<usize>) -> Result<TermReport> {
+    // A plugin that cannot load fails here, before there is a run whose files to keep.
+    super::driver::check_plugin(plugin)?;
     let scratch = Scratch::new(term)?;
     let options = DeckOptions { setup_only: true, setup_stage: stage, ..DeckOptions::default() };
     let deck = Deck::build(lammps, &options).with_context(|| format!("deck of the {term} term"))?;
@@ -155,6 +157,7 @@ pub fn compare_trajectories(lammps: &Model, native: &Model, plugin: &Path) -> Re
             }
         }
     };
+    super::driver::check_plugin(plugin)?;
     let scratch = Scratch::new("trajectory")?;
     let mut in_lammps = Vec::new();
     if let Err(e) = super::run::drive(&model, scratch.path(), plugin, steps, 1, |e| keep(&mut in_lammps, e)) {

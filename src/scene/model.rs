@@ -222,7 +222,7 @@ impl Model {
                 mesh_io::read(&path, &mesh_io::ReadOptions { flip_inward: false }).map_err(|e| {
                     let hint = match &e {
                         crate::mesh::MeshError::InFile { error, .. } if matches!(**error, crate::mesh::MeshError::InwardOrientation { .. }) => {
-                            format!("; reverse its triangles with `rbc mesh --input {} --flip-inward -o outward.off`", path.display())
+                            format!(" (`rbc mesh --input {} --flip-inward -o outward.off` writes them reversed)", path.display())
                         }
                         _ => String::new(),
                     };
