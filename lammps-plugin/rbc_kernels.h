@@ -1,5 +1,6 @@
 /* The C ABI of the rbc kernels (src/lammps/), called by the style classes of this plugin.
- * Each struct mirrors a #[repr(C)] struct of the Rust side field by field; keep them in step. */
+ * Each struct mirrors a #[repr(C)] struct of the Rust side field by field; tests/abi_layout.rs compiles
+ * this header and fails on any difference in size, alignment or field offset. */
 
 #ifndef RBC_KERNELS_H
 #define RBC_KERNELS_H
