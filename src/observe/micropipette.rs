@@ -8,7 +8,7 @@
 //! from the axis): the *cap* is the last `Rp/2` of the bilayer's tongue, `L − Rp/2 < s ≤ L`;
 //! the *entrance* the ring of membrane at the mouth, `|s| ≤ Rp/2` and `r < 2 Rp` (the tongue's
 //! first `Rp/2` and the cell's surface just outside, where the network is drawn in). Both are
-//! defined only once the tongue is longer than `1.5 Rp` (so that they do not overlap);
+//! defined only once the tongue is longer than `Rp` (so that they do not overlap);
 //! otherwise their ratios are NaN. A network with no triangle in a region (a cytoskeleton that
 //! did not follow the bilayer) has NaN there.
 
@@ -101,7 +101,7 @@ pub fn measure(frame: &PipetteFrame, x: &[Vec3], cytoskeleton: &Network, bilayer
     let cytoskeleton_length = farthest(frame, x, cytoskeleton);
     let half = 0.5 * frame.radius;
     let region = |band: (f64, f64), r_max: f64| {
-        if length > 3.0 * half {
+        if length > frame.radius {
             AreaRatios {
                 cytoskeleton: area_ratio_between(frame, x, cytoskeleton, band, r_max),
                 bilayer: area_ratio_between(frame, x, bilayer, band, r_max),
