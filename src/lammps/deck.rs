@@ -35,6 +35,8 @@ use thiserror::Error;
 
 /// Neighbour-list skin (LAMMPS `neighbor SKIN bin`), the engine's default.
 const SKIN: f64 = 0.3;
+/// The per-atom columns of the dynamic decks' trajectory.
+const DUMP_COLUMNS: &str = "id mol type x y z ix iy iz vx vy vz";
 
 #[derive(Debug, Error)]
 pub enum DeckError {
@@ -943,7 +945,7 @@ impl<'a> Plan<'a> {
         }
         w.push_str("thermo          ${thermo_every}\n");
         if let Protocol::Dynamics { .. } = model.protocol {
-            writeln!(w, "dump            traj membrane custom ${{dump_every}} ${{dir}}/{}.lammpstrj id mol type x y z ix iy iz vx vy vz", model.scene.name).unwrap();
+            writeln!(w, "dump            traj membrane custom ${{dump_every}} ${{dir}}/{}.lammpstrj {DUMP_COLUMNS}", model.scene.name).unwrap();
             // Full precision, so the trajectory compares with the native engine's to round-off.
             w.push_str("dump_modify     traj sort id format float %.17g\n");
         }
@@ -963,6 +965,12 @@ impl<'a> Plan<'a> {
                     w.push_str("run             ${equilibrate}\n");
                 }
                 w.push_str("run             ${steps}\n");
+                w.push_str("# the last step, when it is no multiple of dump_every (LAMMPS dumps only the multiples)\n");
+                writeln!(
+                    w,
+                    "if              \"$(v_steps % v_dump_every) != 0\" then \"write_dump membrane custom ${{dir}}/{name}.lammpstrj {DUMP_COLUMNS} modify append yes sort id format float %.17g\""
+                )
+                .unwrap();
             }
             Protocol::QuasiStatic { stages, .. } => {
                 w.push_str("# ---- quasi-static: one FIRE minimisation per stage, one trajectory frame after each\n");

@@ -9,6 +9,7 @@
 //! needs no file and `scenes/stretching.toml` is a starting point for one's own.
 
 pub mod check;
+pub mod held;
 pub mod model;
 pub mod spec;
 pub mod validate;
