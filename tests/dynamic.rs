@@ -203,7 +203,7 @@ fn the_relaxation_stage_runs_before_the_first_sample() {
 
 /// After the relaxation stage the mean top height of the fluctuations scene does not drift.
 /// Without it the height sinks by about 20 nm over the first 0.05 s (docs/fluctuations.md).
-/// Long (40,000 + 60,000 steps, about 15 min on one core): run with
+/// Long (40,000 + 60,000 steps, about 35 min on one core of the shared 2-core machine): run with
 /// `cargo test --profile test --features lammps --test dynamic -- --ignored drift`.
 #[test]
 #[ignore]
