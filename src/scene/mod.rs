@@ -10,6 +10,7 @@
 
 pub mod budget;
 pub mod check;
+pub mod held;
 pub mod model;
 pub mod spec;
 pub mod validate;
