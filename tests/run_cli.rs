@@ -64,3 +64,67 @@ fn rbc_mesh_writes_a_cell_data_file() {
     assert!(text.contains("\nrbc_xref\n") && text.contains("\nrbc_link\n"));
     let _ = std::fs::remove_file(&path);
 }
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+/// A stage that stops at its iteration limit is recorded, not fatal: every stage has its row in
+/// observables.csv, its entry in summary.json and its point in the plot; the command exits
+/// non-zero naming the stage that did not converge. Here ftol = 0.05 model units: the
+/// unloaded stage gets there within 600 FIRE iterations, the 25-pN stage not (its residual is
+/// still about 0.3 after 600).
+#[test]
+fn a_stage_that_cannot_converge_is_recorded_and_the_run_fails_naming_it() {
+    let dir = std::env::temp_dir().join(format!("rbc-run-unconverged-{}", std::process::id()));
+    let sets = ["cell.nv=300", "experiment.forces=[0,25]", "run.minimize.ftol=0.05", "run.minimize.maxiter=600"];
+    let mut args = vec!["run", "stretching"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let out = rbc(&args, &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a stage did not converge, yet rbc run succeeded");
+    assert!(err.contains("1 of 2 stages did not converge") && err.contains("stage 2 (F = 25 pN): max iterations after 600 iterations"), "{err}");
+    assert!(!err.contains("stage 1 (F = 0 pN)"), "stage 1 converged: {err}");
+    let o = rows(&std::fs::read_to_string(dir.join("observables.csv")).unwrap());
+    assert_eq!(o.len(), 2, "both stages are in the CSV");
+    let converged: Vec<f64> = o.iter().map(|r| *r.last().unwrap()).collect();
+    assert_eq!(converged, [1.0, 0.0]);
+    assert!(o[1][6] > 0.05, "the residual of stage 2 is in the CSV: {:?}", o[1]);
+    let summary = json(&dir.join("summary.json"));
+    let stages = summary["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 2);
+    assert_eq!((stages[0]["converged"].as_bool(), stages[1]["converged"].as_bool()), (Some(true), Some(false)));
+    assert_eq!(stages[1]["stop"], "max iterations");
+    assert!(stages[1]["residual_force_model"].as_f64().unwrap() > 0.05);
+    assert!(stages[0]["axial_diameter_um"].as_f64().unwrap() > 7.0 && stages[1]["axial_diameter_um"].as_f64().is_some());
+    assert_eq!(summary["converged"], false);
+    assert!(std::fs::read_to_string(dir.join("summary.txt")).unwrap().contains("F = 25 pN: axial diameter") );
+    assert_eq!(&std::fs::read(dir.join("stretching.png")).unwrap()[..4], b"\x89PNG");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// summary.json of a dynamic run: the scene, the engine, Nv, the wall time and the headline
+/// numbers; and a new run into the folder removes what an earlier run left there.
+#[test]
+fn every_run_writes_summary_json_and_clears_the_last_runs_outputs() {
+    let dir = std::env::temp_dir().join(format!("rbc-run-summary-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(".rbc-run-outputs"), "stretching.png\nprofiles.csv\n").unwrap();
+    for stale in ["stretching.png", "profiles.csv", "keep.txt"] {
+        std::fs::write(dir.join(stale), "from an earlier run").unwrap();
+    }
+    let out = rbc(&["run", "--steps", "40"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!dir.join("stretching.png").exists() && !dir.join("profiles.csv").exists(), "the earlier run's outputs are gone");
+    assert!(dir.join("keep.txt").exists(), "files no run wrote stay");
+    let s = json(&dir.join("summary.json"));
+    assert_eq!((s["scene"].as_str(), s["engine"].as_str(), s["nv"].as_u64()), (Some("fluctuations"), Some("native"), Some(500)));
+    assert!(s["wall_s"].as_f64().unwrap() > 0.0);
+    let rms = s["headline"]["height_rms_nm"].as_f64().unwrap();
+    assert!(rms > 0.0 && rms.is_finite(), "{s}");
+    let manifest = std::fs::read_to_string(dir.join(".rbc-run-outputs")).unwrap();
+    assert!(manifest.lines().any(|l| l == "summary.json") && manifest.lines().any(|l| l == "fluctuations.png"), "{manifest}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

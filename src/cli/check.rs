@@ -15,14 +15,16 @@ pub struct CheckArgs {
     pub plugin: Option<PathBuf>,
     /// Print the report as JSON (the worst term's deviation is `max_rel_force_error`).
     #[arg(long)]
-    pub json: bool,
+    pub json: bool,    /// Change a scene field (KEY=VALUE, TOML value; repeatable): e.g. --set cell.nv=3000.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_set, long_help = super::SET_HELP)]
+    pub set: Vec<crate::scene::Override>,
 }
 
 #[cfg(feature = "lammps")]
 pub fn run(args: CheckArgs) -> anyhow::Result<()> {
     use crate::scene::{Model, SourcedScene};
     let plugin = plugin_path(args.plugin)?;
-    let model = Model::build(&SourcedScene::load(&args.scene)?)?;
+    let model = Model::build(&SourcedScene::load_with(&args.scene, &args.set)?)?;
     let report = crate::lammps::check::check(&model, &plugin)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);

@@ -33,11 +33,13 @@ pub struct GenArgs {
     pub steps: Option<u64>,
     /// Write a deck that only evaluates the initial state (`run 0`), without the protocol.
     #[arg(long)]
-    pub setup_only: bool,
+    pub setup_only: bool,    /// Change a scene field (KEY=VALUE, TOML value; repeatable): e.g. --set cell.nv=3000.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_set, long_help = super::SET_HELP)]
+    pub set: Vec<crate::scene::Override>,
 }
 
 pub fn run(args: GenArgs) -> anyhow::Result<()> {
-    let sourced = SourcedScene::load(&args.scene)?;
+    let sourced = SourcedScene::load_with(&args.scene, &args.set)?;
     let model = Model::build(&sourced)?;
     let deck = Deck::build(&model, &DeckOptions { steps: args.steps, setup_only: args.setup_only, setup_stage: None })?;
     let written = deck.write(&args.output).with_context(|| format!("writing the deck of {}", args.scene))?;

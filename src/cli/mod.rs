@@ -15,6 +15,16 @@ pub mod sweep;
 
 use clap::{Parser, Subcommand};
 
+/// The help of every `--set`: what a key and a value are.
+pub const SET_HELP: &str = "Change a field of the scene's TOML before it is validated: KEY is dotted \
+(cell.nv, experiment.forces, run.minimize.ftol), VALUE is TOML (3000, [0,50,100], \"one-component\"; \
+nothing after = removes the key); repeatable, applied in order";
+
+/// `--set KEY=VALUE` as clap parses it.
+pub fn parse_set(text: &str) -> Result<crate::scene::Override, String> {
+    crate::scene::Override::parse(text).map_err(|e| e.to_string())
+}
+
 /// Two-component red blood cell model: meshes, units, parameters, force kernels.
 ///
 /// Physical inputs are SI-prefixed units named in each option (µm, µN/m, mPa·s, J, K);

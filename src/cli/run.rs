@@ -3,6 +3,7 @@
 //! line (docs/run.md).
 
 use crate::model::units::Quantity;
+use crate::observe::summary::RunFacts;
 use crate::observe::{dump, plot, thermo, Observer, Table};
 use crate::scene::model::Protocol;
 use crate::scene::native::{self, Event, Progress};
@@ -61,7 +62,9 @@ pub struct RunArgs {
     /// The LAMMPS plugin for --engine lammps: default `$RBC_LAMMPS_PLUGIN`, else
     /// `librbc_lammps_plugin.so` next to this executable.
     #[arg(long)]
-    pub plugin: Option<PathBuf>,
+    pub plugin: Option<PathBuf>,    /// Change a scene field (KEY=VALUE, TOML value; repeatable): e.g. --set cell.nv=3000.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_set, long_help = super::SET_HELP)]
+    pub set: Vec<crate::scene::Override>,
 }
 
 fn create(path: &Path) -> anyhow::Result<BufWriter<File>> {
@@ -117,7 +120,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         Engine::Native => None,
     };
     let steps = args.steps.or(args.scene.is_none().then_some(DEFAULT_STEPS));
-    let mut sourced = SourcedScene::load(name)?;
+    let mut sourced = SourcedScene::load_with(name, &args.set)?;
     if args.scene.is_none() {
         // The short default run samples often enough to show its time series.
         sourced.scene.run.thermo_every = DEFAULT_THERMO_EVERY;
@@ -126,6 +129,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let model = Model::build(&sourced)?;
     let dir = args.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&model.scene.name));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    remove_stale_outputs(&dir)?;
 
     let mut observer = Observer::new(&model)?;
     let nmembrane = model.nmembrane();
@@ -166,9 +170,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 
     let mut progress = ProgressLine { started: Instant::now(), last: None };
     let every = gcd(thermo_every, dump_every);
+    let (mut stages, mut stage_ends) = (Vec::new(), Vec::new());
     let handle = |event: Event| match event {
         Event::Sample(s) => {
             let step = s.thermo.step;
+            if let Some(o) = &s.stage {
+                stages.push(o.clone());
+                stage_ends.push(progress.started.elapsed().as_secs_f64());
+            }
             let (is_thermo, is_frame) = match &s.stage {
                 Some(_) => (true, true),
                 None => (step % thermo_every == 0, step % dump_every == 0),
@@ -189,11 +198,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
         Event::Progress(p) => progress.show(&p),
     };
-    match &plugin {
-        None => native::simulation(&model, args.threads)?.drive(&model, steps, every, handle)?,
-        Some(plugin) => run_in_lammps(&model, &dir, plugin, steps, every, handle)?,
-    }
+    // A run that fails part-way still writes what it finished (the rows so far, the plot, the
+    // summaries) before it reports the failure.
+    let driven = match &plugin {
+        None => native::simulation(&model, args.threads).map_err(anyhow::Error::from).and_then(|mut run| Ok(run.drive(&model, steps, every, handle)?)),
+        Some(plugin) => run_in_lammps(&model, &dir, plugin, steps, every, handle),
+    };
     eprintln!();
+    let wall_s = progress.started.elapsed().as_secs_f64();
     out.trajectory.flush()?;
     if let Some(e) = out.error {
         return Err(e).context(format!("writing the output in {}", dir.display()));
@@ -220,12 +232,66 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let summary_path = dir.join("summary.txt");
     std::fs::write(&summary_path, summary.join("\n") + "\n").with_context(|| format!("writing {}", summary_path.display()))?;
     written.push(summary_path);
+    let engine = match args.engine {
+        Engine::Native => "native",
+        Engine::Lammps => "lammps",
+    };
+    let error = driven.as_ref().err().map(|e| format!("{e:#}"));
+    let json = crate::observe::summary::summary(&model, &observer, &RunFacts { engine, wall_s, stages: &stages, stage_ends: &stage_ends, error });
+    let json_path = dir.join("summary.json");
+    std::fs::write(&json_path, serde_json::to_string_pretty(&json)? + "\n").with_context(|| format!("writing {}", json_path.display()))?;
+    written.push(json_path);
     for line in &summary {
         println!("{line}");
     }
+    if plugin.is_some() {
+        // What the LAMMPS run leaves beside the outputs: its log, the deck, its data file and dump.
+        let name = &model.scene.name;
+        let files = ["log.lammps".to_string(), format!("in.{name}"), format!("{name}.data"), format!("{name}.lammpstrj"), "params.md".to_string()];
+        written.extend(files.iter().map(|f| dir.join(f)).filter(|p| p.is_file()));
+    }
+    record_outputs(&dir, &written)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    println!("wrote {} ({:.1} s)", names.join(", "), progress.started.elapsed().as_secs_f64());
+    println!("wrote {} ({wall_s:.1} s)", names.join(", "));
+    driven.with_context(|| format!("{}: the run stopped early; the outputs above hold what it finished", model.scene.name))?;
+    let unconverged: Vec<String> = stages
+        .iter()
+        .filter(|o| !o.converged())
+        .map(|o| format!("stage {} ({}): {} after {} iterations, residual force {:.3e} > ftol", o.index + 1, o.stage.label, o.minimize.reason.describe(), o.minimize.iterations, o.minimize.max_force))
+        .collect();
+    if !unconverged.is_empty() {
+        anyhow::bail!("{}: {} of {} stages did not converge (their rows are marked converged = 0):\n  {}", model.scene.name, unconverged.len(), stages.len(), unconverged.join("\n  "));
+    }
     Ok(())
+}
+
+/// The list of files a run wrote, kept in its folder so that the next run there removes them
+/// first (a run must not leave the outputs of an earlier one beside its own).
+const MANIFEST: &str = ".rbc-run-outputs";
+
+/// Removes the files the last `rbc run` into `dir` listed in its manifest, and the fixed
+/// output names (a folder from before manifests).
+fn remove_stale_outputs(dir: &Path) -> anyhow::Result<()> {
+    let manifest = dir.join(MANIFEST);
+    let mut stale: Vec<PathBuf> = ["observables.csv", "thermo.csv", "traj.lammpstrj", "profiles.csv", "summary.txt", "summary.json"].iter().map(|f| dir.join(f)).collect();
+    if let Ok(text) = std::fs::read_to_string(&manifest) {
+        // Only names inside `dir`: the manifest is ours, but a folder may have been copied.
+        stale.extend(text.lines().filter(|l| !l.is_empty() && !l.contains('/')).map(|l| dir.join(l)));
+    }
+    for path in stale.iter().chain([&manifest]) {
+        match std::fs::remove_file(path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e).with_context(|| format!("removing the stale output {}", path.display())),
+        }
+    }
+    Ok(())
+}
+
+fn record_outputs(dir: &Path, written: &[PathBuf]) -> anyhow::Result<()> {
+    let names: Vec<String> = written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
+    let path = dir.join(MANIFEST);
+    std::fs::write(&path, names.join("\n") + "\n").with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(feature = "lammps")]

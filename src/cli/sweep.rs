@@ -89,7 +89,9 @@ pub struct SweepArgs {
     pub threads: usize,
     /// Output folder (created; default out/sweep-<scene name>).
     #[arg(short, long)]
-    pub output: Option<PathBuf>,
+    pub output: Option<PathBuf>,    /// Change a scene field (KEY=VALUE, TOML value; repeatable): e.g. --set cell.nv=3000.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_set, long_help = super::SET_HELP)]
+    pub set: Vec<crate::scene::Override>,
 }
 
 /// A comma-separated list on the command line (`500,1000,2000`).
@@ -209,7 +211,7 @@ struct Outcome {
 
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let started = Instant::now();
-    let sourced = SourcedScene::load(&args.scene)?;
+    let sourced = SourcedScene::load_with(&args.scene, &args.set)?;
     let scene = &sourced.scene;
     let dynamic = validate::is_dynamic(&scene.experiment);
     let nvs: Vec<Option<usize>> = match &args.nv {

@@ -36,7 +36,8 @@ pub struct Fire2 {
     pub alphashrink: f64,
     pub tmax: f64,
     pub tmin: f64,
-    /// Stop after this many uphill iterations (LAMMPS `vdfmax`).
+    /// Stop (short of the tolerance, [`StopReason::UphillLimit`]) after this many uphill
+    /// iterations in all (LAMMPS's `vdfmax`, fixed at 2000 in LAMMPS 2025); 0 never stops.
     pub max_uphill: u64,
 }
 
@@ -64,7 +65,6 @@ pub fn minimize_fire2(
         return Err(EngineError::BadParameter(format!("FIRE 2.0: dt0 = {dt0} and {fire:?} are not a valid set")));
     }
     stop.validate()?;
-    let fail = |iteration: u64, problem: String| EngineError::Minimize { iteration, problem };
     // Mobile particles in id order; the state is re-sorted by the engine at list rebuilds.
     let order = |sim: &Simulation| {
         let s = sim.state();
@@ -112,8 +112,9 @@ pub fn minimize_fire2(
                 }
             }
             uphill_count += 1;
-            if uphill_count > fire.max_uphill {
-                return Err(fail(iteration, format!("{} uphill iterations: stuck (LAMMPS stops here too, vdfmax)", fire.max_uphill)));
+            if fire.max_uphill > 0 && uphill_count > fire.max_uphill {
+                // LAMMPS returns here too (vdfmax): not an error, a stop short of the tolerance.
+                break StopReason::UphillLimit;
             }
             let s = sim.state_mut();
             for &i in &mobile {

@@ -45,6 +45,20 @@ pub enum StopReason {
     EnergyTolerance,
     ForceTolerance,
     MaxIterations,
+    /// FIRE made more uphill restarts than its limit (LAMMPS `vdfmax`).
+    UphillLimit,
+}
+
+impl StopReason {
+    /// The words LAMMPS's minimize prints for the same stop (and summary.json's `stop`).
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopReason::EnergyTolerance => "energy tolerance",
+            StopReason::ForceTolerance => "force tolerance",
+            StopReason::MaxIterations => "max iterations",
+            StopReason::UphillLimit => "max number of uphill restarts (vdfmax)",
+        }
+    }
 }
 
 /// The outcome of a minimisation.

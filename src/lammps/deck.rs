@@ -482,7 +482,9 @@ impl<'a> Plan<'a> {
                 add("steps", *steps as f64, "steps to run".into());
             }
             Protocol::QuasiStatic { stages, minimize } => {
-                add("min_dt", FIRE_DT0, "initial FIRE timestep (LAMMPS's FIRE grows it to ten times this)".into());
+                add("min_dt", FIRE_DT0, "initial FIRE timestep (FIRE grows it to tmax times this)".into());
+                add("dmax", minimize.dmax, "FIRE: largest move of a coordinate in one step".into());
+                add("tmax", minimize.tmax, "FIRE: largest timestep over the initial one".into());
                 add("etol", minimize.etol, "minimize: relative energy tolerance".into());
                 add("ftol", minimize.ftol, "minimize: largest force on an atom (min_modify norm max)".into());
                 add("maxiter", minimize.maxiter as f64, "minimize: iterations per stage".into());
@@ -957,7 +959,7 @@ impl<'a> Plan<'a> {
             Protocol::QuasiStatic { stages, .. } => {
                 w.push_str("# ---- quasi-static: one FIRE minimisation per stage, one trajectory frame after each\n");
                 w.push_str("min_style       fire\n");
-                w.push_str("min_modify      norm max\n");
+                w.push_str("min_modify      norm max dmax ${dmax} tmax ${tmax}\n");
                 if !model.fixed.is_empty() {
                     w.push_str("fix             hold held setforce 0 0 0\n");
                 }
@@ -965,7 +967,8 @@ impl<'a> Plan<'a> {
                     let n = k + 1;
                     writeln!(w, "\n# stage {n} of {}: {}", stages.len(), stage.label).unwrap();
                     self.stage_load(w, n);
-                    w.push_str("minimize        ${etol} ${ftol} ${maxiter} ${maxiter}\n");
+                    // The evaluation limit out of the way: the engine's FIRE counts iterations only.
+                    w.push_str("minimize        ${etol} ${ftol} ${maxiter} $(10*v_maxiter)\n");
                     let append = if k == 0 { " modify sort id format float %.17g" } else { " modify sort id format float %.17g append yes" };
                     writeln!(w, "write_dump      membrane custom ${{dir}}/{name}.lammpstrj id mol type x y z ix iy iz{append}").unwrap();
                 }

@@ -164,13 +164,21 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
                 let stage = stages.get(index).ok_or_else(|| anyhow!("the deck minimises more often than the scene has stages"))?;
                 let mut snapshot = sampler.snapshot(&mut lmp)?;
                 let iterations = snapshot.thermo.step - before;
-                let max_force = lmp.thermo("fmax")?;
+                // LAMMPS's `min_modify norm max` criterion: the largest force norm on a mobile atom.
+                let forces = lmp.gather_vec3("f")?;
+                let max_force = (0..model.nmembrane())
+                    .filter(|k| model.fixed.binary_search(&(*k as u32)).is_err())
+                    .map(|k| forces[k + FIRST_ID as usize - 1].norm())
+                    .fold(0.0, f64::max);
+                // LAMMPS does not hand its stopping criterion out: infer it from what it stops on.
                 let reason = if max_force < minimize.ftol {
                     StopReason::ForceTolerance
                 } else if iterations >= max_iterations {
                     StopReason::MaxIterations
-                } else {
+                } else if minimize.etol > 0.0 {
                     StopReason::EnergyTolerance
+                } else {
+                    StopReason::UphillLimit
                 };
                 let report = MinimizeReport { iterations, energy: snapshot.thermo.potential_energy, max_force, reason };
                 snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: report });

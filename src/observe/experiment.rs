@@ -66,12 +66,12 @@ impl Observer {
         let (kind, columns, profiles): (Kind, &[&str], Option<Table>) = match (&model.scene.experiment, &model.load) {
             (Experiment::Stretching { .. }, _) => (
                 Kind::Stretching,
-                &["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations"],
+                &["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations", "residual_force_model", "converged"],
                 None,
             ),
             (Experiment::Micropipette { .. }, Load::Pipette { mouth, axis, radius, .. }) => (
                 Kind::Micropipette { mouth: *mouth, axis: axis.normalize(), radius: *radius },
-                &["stage", "pressure_Pa", "target_volume_ratio", "aspiration_length_um", "length_over_radius", "volume_ratio", "iterations"],
+                &["stage", "pressure_Pa", "target_volume_ratio", "aspiration_length_um", "length_over_radius", "volume_ratio", "iterations", "residual_force_model", "converged"],
                 Some(Table::new(&["stage", "pressure_Pa", "axial_position_um", "cytoskeleton_area_ratio", "bilayer_area_ratio"])),
             ),
             (Experiment::Micropipette { .. }, _) => {
@@ -128,8 +128,8 @@ impl Observer {
     pub fn comments(&self, model: &Model) -> Vec<String> {
         let head = format!("rbc run {} (native engine): {}", model.scene.name, model.scene.description);
         let what = match &self.kind {
-            Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0",
-            Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth)",
+            Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0; FIRE iterations; residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol",
+            Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth); FIRE iterations; residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol",
             Kind::Fluctuations { .. } => "top_height_nm: mean height of the top-surface bilayer vertices within sample_radius of the axis, from its start (nm); height_rms_nm: RMS of each such vertex's height about its own mean, over the samples so far (nm)",
             Kind::TankTreading { .. } => "rotation_angle_rad: mean angle turned by the bilayer's material points about the cell centre in the x-z plane (from +x toward +z; negative for this shear); inclination_deg: long axis against the flow (x) in the x-z plane; axes: extents along the principal axes (µm)",
             Kind::ChannelFlow { .. } => "length_um: extent along the flow (x); elongation: length / initial length; connection forces kbs·d (pN) over the connections at or below the strength σbs; connections_over_strength: kbs·d > σbs; broken_connections: as the engine counts them",
@@ -154,6 +154,8 @@ impl Observer {
                     um(measure::transverse_diameter(x, 0)),
                     volume_ratio,
                     o.minimize.iterations as f64,
+                    o.minimize.max_force,
+                    f64::from(u8::from(o.converged())),
                 ]
             }
             Kind::Micropipette { mouth, axis, radius, .. } => {
@@ -185,6 +187,8 @@ impl Observer {
                     length / *radius,
                     volume_ratio,
                     o.minimize.iterations as f64,
+                    o.minimize.max_force,
+                    f64::from(u8::from(o.converged())),
                 ]
             }
             Kind::Fluctuations { top, start_height, heights } => {
@@ -236,8 +240,79 @@ impl Observer {
         self.table.rows.last().map(|r| r.as_slice())
     }
 
-    /// The run's result in a few lines (`name = value unit`).
+    /// The run's result in a few lines (`name = value unit`): per stage for quasi-static
+    /// scenes, the [`Observer::headline`] values of dynamic ones.
     pub fn summary(&self, model: &Model) -> Vec<String> {
+        let t = &self.table;
+        let col = |name: &str| t.column(name).unwrap_or_default();
+        let verdict = |k: usize| {
+            let (converged, residual) = (col("converged"), col("residual_force_model"));
+            if converged.get(k) == Some(&1.0) {
+                String::new()
+            } else {
+                format!(" (NOT CONVERGED: residual force {:.2e} model units)", residual.get(k).copied().unwrap_or(f64::NAN))
+            }
+        };
+        let value = |key: &str| self.headline(model).into_iter().find(|(k, _)| *k == key).map_or(f64::NAN, |(_, v)| v);
+        match &self.kind {
+            Kind::Stretching => col("force_pN")
+                .iter()
+                .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
+                .enumerate()
+                .map(|(k, (f, (a, tr)))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm{}", verdict(k)))
+                .collect(),
+            Kind::Micropipette { radius, .. } => {
+                let mut lines = vec![format!("pipette radius Rp = {:.3} µm", *radius / self.per_um)];
+                for (k, row) in t.rows.iter().enumerate() {
+                    lines.push(format!("ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3}){}", row[1], row[3], row[4], verdict(k)));
+                }
+                lines
+            }
+            Kind::Fluctuations { heights, top, .. } => {
+                let skip = (heights.len() as f64 * BURN_IN).floor() as usize;
+                vec![
+                    format!("height RMS = {:.3} nm over {} top vertices and {} samples (after a {:.0} % burn-in)", value("height_rms_nm"), top.len(), heights.len() - skip, BURN_IN * 100.0),
+                    format!("membrane temperature = {:.3} kBT (mean after the burn-in)", value("membrane_temperature_over_kBT")),
+                ]
+            }
+            Kind::TankTreading { .. } => {
+                let mut lines = if value("frequency_Hz").is_finite() {
+                    vec![format!(
+                        "tank-treading frequency f = {:.4} ± {:.4} Hz ({:.2} turns fitted; f = −slope/2π of the rotation angle)",
+                        value("frequency_Hz"),
+                        value("frequency_error_Hz"),
+                        value("turns_fitted")
+                    )]
+                } else {
+                    vec!["tank-treading frequency: too few samples to fit".to_string()]
+                };
+                lines.push(format!("inclination = {:.2}° (mean after the burn-in)", value("inclination_deg")));
+                lines.push(format!("cell axes = {:.3}, {:.3}, {:.3} µm (mean after the burn-in)", value("axis_1_um"), value("axis_2_um"), value("axis_3_um")));
+                lines
+            }
+            Kind::ChannelFlow { .. } => {
+                let mut lines = vec![];
+                if t.rows.last().is_some_and(|r| r.len() == 8) {
+                    lines.push(format!("final elongation = {:.4} (length {:.3} µm)", value("final_elongation"), value("final_length_um")));
+                    lines.push(format!(
+                        "final connection force: max {:.3} pN, mean {:.3} pN; broken connections {}",
+                        value("final_max_connection_force_pN"),
+                        value("final_mean_connection_force_pN"),
+                        value("final_broken_connections")
+                    ));
+                }
+                if value("connection_strength_pN").is_finite() {
+                    lines.push(format!("connection strength σbs = {:.3} pN", value("connection_strength_pN")));
+                }
+                lines
+            }
+        }
+    }
+
+    /// The headline numbers of a dynamic run, `(name, value)` with the unit in the name
+    /// (summary.json's `headline`, docs/run.md); empty for quasi-static scenes, whose
+    /// results are per stage. NaN where a value cannot be measured (too few samples).
+    pub fn headline(&self, model: &Model) -> Vec<(&'static str, f64)> {
         let t = &self.table;
         let col = |name: &str| t.column(name).unwrap_or_default();
         let settled = |v: Vec<f64>| -> Vec<f64> {
@@ -245,61 +320,45 @@ impl Observer {
             v[skip..].to_vec()
         };
         match &self.kind {
-            Kind::Stretching => col("force_pN")
-                .iter()
-                .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
-                .map(|(f, (a, tr))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm"))
-                .collect(),
-            Kind::Micropipette { radius, .. } => {
-                let mut lines = vec![format!("pipette radius Rp = {:.3} µm", *radius / self.per_um)];
-                for row in &t.rows {
-                    lines.push(format!("ΔP = {} Pa: L = {:.4} µm (L/Rp = {:.3})", row[1], row[3], row[4]));
-                }
-                lines
-            }
-            Kind::Fluctuations { heights, top, .. } => {
+            Kind::Stretching | Kind::Micropipette { .. } => vec![],
+            Kind::Fluctuations { heights, .. } => {
                 let skip = (heights.len() as f64 * BURN_IN).floor() as usize;
-                let temperature = settled(col("membrane_temperature_over_kBT"));
                 vec![
-                    format!("height RMS = {:.3} nm over {} top vertices and {} samples (after a {:.0} % burn-in)", um(self.per_um, height_rms(&heights[skip..])) * 1e3, top.len(), heights.len() - skip, BURN_IN * 100.0),
-                    format!("membrane temperature = {:.3} kBT (mean after the burn-in)", mean(&temperature)),
+                    ("height_rms_nm", um(self.per_um, height_rms(&heights[skip..])) * 1e3),
+                    ("membrane_temperature_over_kBT", mean(&settled(col("membrane_temperature_over_kBT")))),
                 ]
             }
             Kind::TankTreading { .. } => {
                 let (time, angle) = (settled(col("time_s")), settled(col("rotation_angle_rad")));
-                let mut lines = match measure::line_fit(&time, &angle) {
-                    Some(fit) => {
-                        let turns = (angle.last().unwrap_or(&0.0) - angle.first().unwrap_or(&0.0)).abs() / std::f64::consts::TAU;
-                        vec![format!(
-                            "tank-treading frequency f = {:.4} ± {:.4} Hz ({:.2} turns fitted; f = −slope/2π of the rotation angle)",
-                            -fit.slope / std::f64::consts::TAU,
-                            fit.slope_error / std::f64::consts::TAU,
-                            turns
-                        )]
-                    }
-                    None => vec!["tank-treading frequency: too few samples to fit".to_string()],
+                let (f, error, turns) = match measure::line_fit(&time, &angle) {
+                    Some(fit) => (
+                        -fit.slope / std::f64::consts::TAU,
+                        fit.slope_error / std::f64::consts::TAU,
+                        (angle.last().unwrap_or(&0.0) - angle.first().unwrap_or(&0.0)).abs() / std::f64::consts::TAU,
+                    ),
+                    None => (f64::NAN, f64::NAN, f64::NAN),
                 };
-                lines.push(format!("inclination = {:.2}° (mean after the burn-in)", mean(&settled(col("inclination_deg")))));
-                lines.push(format!(
-                    "cell axes = {:.3}, {:.3}, {:.3} µm (mean after the burn-in)",
-                    mean(&settled(col("axis_1_um"))),
-                    mean(&settled(col("axis_2_um"))),
-                    mean(&settled(col("axis_3_um")))
-                ));
-                lines
+                vec![
+                    ("frequency_Hz", f),
+                    ("frequency_error_Hz", error),
+                    ("turns_fitted", turns),
+                    ("inclination_deg", mean(&settled(col("inclination_deg")))),
+                    ("axis_1_um", mean(&settled(col("axis_1_um")))),
+                    ("axis_2_um", mean(&settled(col("axis_2_um")))),
+                    ("axis_3_um", mean(&settled(col("axis_3_um")))),
+                ]
             }
             Kind::ChannelFlow { .. } => {
-                let last = t.rows.last().cloned().unwrap_or_default();
-                let strength = model.params.two().map(|p| model.units.to_si(Quantity::Force, p.coupling.sigma_bs) * 1e12);
-                let mut lines = vec![];
-                if last.len() == 8 {
-                    lines.push(format!("final elongation = {:.4} (length {:.3} µm)", last[3], last[2]));
-                    lines.push(format!("final connection force: max {:.3} pN, mean {:.3} pN; broken connections {}", last[4], last[5], last[7]));
-                }
-                if let Some(s) = strength {
-                    lines.push(format!("connection strength σbs = {s:.3} pN"));
-                }
-                lines
+                let last = t.rows.last().filter(|r| r.len() == 8).cloned().unwrap_or_else(|| vec![f64::NAN; 8]);
+                let strength = model.params.two().map_or(f64::NAN, |p| model.units.to_si(Quantity::Force, p.coupling.sigma_bs) * 1e12);
+                vec![
+                    ("final_length_um", last[2]),
+                    ("final_elongation", last[3]),
+                    ("final_max_connection_force_pN", last[4]),
+                    ("final_mean_connection_force_pN", last[5]),
+                    ("final_broken_connections", last[7]),
+                    ("connection_strength_pN", strength),
+                ]
             }
         }
     }
@@ -311,48 +370,110 @@ impl Observer {
         let col = |name: &str| t.column(name).unwrap_or_default();
         let series = |label: &str, x: Vec<f64>, y: Vec<f64>| (label.to_string(), x.into_iter().zip(y).collect::<Vec<_>>());
         let name = &model.scene.name;
+        let not_converged = |x: &str, ys: &[&str]| -> Vec<Markers> {
+            let (converged, xs) = (col("converged"), col(x));
+            let mut points = Vec::new();
+            for y in ys {
+                let ys = col(y);
+                points.extend((0..xs.len()).filter(|&k| converged.get(k) != Some(&1.0)).map(|k| (xs[k], ys[k], f64::NAN)));
+            }
+            if points.is_empty() {
+                vec![]
+            } else {
+                vec![Markers { label: "NOT CONVERGED (residual > ftol)".into(), points, warning: true }]
+            }
+        };
         match &self.kind {
             Kind::Stretching => PlotData {
                 title: format!("{name}: diameters against force"),
                 x_label: "force on each bead F (pN)".into(),
                 y_label: "diameter (µm)".into(),
                 series: vec![series("axial D_A", col("force_pN"), col("axial_diameter_um")), series("transverse D_T", col("force_pN"), col("transverse_diameter_um"))],
+                markers: [stretching_measurement(), not_converged("force_pN", &["axial_diameter_um", "transverse_diameter_um"])].concat(),
             },
             Kind::Micropipette { .. } => PlotData {
                 title: format!("{name}: aspiration length against suction"),
                 x_label: "suction pressure ΔP (Pa)".into(),
                 y_label: "aspiration length L (µm)".into(),
                 series: vec![series("L", col("pressure_Pa"), col("aspiration_length_um"))],
+                markers: not_converged("pressure_Pa", &["aspiration_length_um"]),
             },
             Kind::Fluctuations { .. } => PlotData {
                 title: format!("{name}: top-surface height"),
                 x_label: "time (s)".into(),
                 y_label: "height from start (nm)".into(),
                 series: vec![series("mean top height", col("time_s"), col("top_height_nm")), series("RMS so far", col("time_s"), col("height_rms_nm"))],
+                markers: vec![],
             },
             Kind::TankTreading { .. } => PlotData {
                 title: format!("{name}: membrane rotation"),
                 x_label: "time (s)".into(),
                 y_label: "rotation angle (rad)".into(),
                 series: vec![series("material points", col("time_s"), col("rotation_angle_rad"))],
+                markers: vec![],
             },
             Kind::ChannelFlow { .. } => PlotData {
                 title: format!("{name}: elongation"),
                 x_label: "time (s)".into(),
                 y_label: "length / initial length".into(),
                 series: vec![series("elongation", col("time_s"), col("elongation"))],
+                markers: vec![],
             },
         }
     }
 }
 
-/// A chart: title, axis labels, named series of points.
+/// Optical-tweezers stretching of healthy human RBCs, Mills et al. 2004 (Mech. Chem. Biosyst.
+/// 1:169, the figure of axial and transverse diameters against force, mean ± standard
+/// deviation over the cells tested), as digitised in HemoCell's validation data
+/// (github.com/UvaCsl/HemoCell, examples/stretchCell/validation/reference-bounds.dat, commit
+/// fc7497d: the upper and lower ends of each error bar and the mean). Columns: force (pN),
+/// axial mean, lower, upper, transverse mean, lower, upper (µm).
+pub const MILLS_2004: [[f64; 7]; 12] = [
+    [15.9, 9.255, 8.352, 10.097, 6.197, 5.581, 6.813],
+    [19.4, 9.584, 8.701, 10.446, 6.279, 5.643, 6.915],
+    [30.4, 10.528, 9.625, 11.390, 5.725, 5.130, 6.320],
+    [38.0, 11.144, 10.076, 12.293, 5.438, 4.822, 5.992],
+    [46.6, 11.862, 10.815, 12.970, 5.068, 4.288, 5.828],
+    [67.6, 12.868, 11.883, 13.874, 4.637, 3.939, 5.356],
+    [87.6, 13.771, 12.580, 14.982, 4.637, 4.001, 5.273],
+    [108.6, 14.346, 12.868, 15.823, 4.596, 3.980, 5.232],
+    [130.1, 15.187, 13.894, 16.624, 4.534, 3.878, 5.191],
+    [151.0, 15.598, 14.428, 16.870, 4.350, 3.775, 4.986],
+    [172.8, 16.070, 14.264, 17.876, 4.596, 4.083, 5.048],
+    [193.0, 16.296, 14.489, 18.020, 4.391, 3.755, 4.945],
+];
+
+/// [`MILLS_2004`] as markers with error bars (half the bar's length).
+fn stretching_measurement() -> Vec<Markers> {
+    let markers = |label: &str, mean: usize| Markers {
+        label: label.into(),
+        points: MILLS_2004.iter().map(|r| (r[0], r[mean], 0.5 * (r[mean + 2] - r[mean + 1]))).collect(),
+        warning: false,
+    };
+    vec![markers("D_A, Mills et al. 2004", 1), markers("D_T, Mills et al. 2004", 4)]
+}
+
+/// A chart: title, axis labels, named series of points drawn as lines, and named sets of
+/// separate markers (with vertical error bars where given).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlotData {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<(String, Vec<(f64, f64)>)>,
+    pub markers: Vec<Markers>,
+}
+
+/// Points drawn as markers, not joined: a measurement with its error bars, or the stages of a
+/// run that did not converge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Markers {
+    pub label: String,
+    /// `(x, y, y error)`, the error NaN where there is none.
+    pub points: Vec<(f64, f64, f64)>,
+    /// Hollow squares (a warning: not converged) rather than filled triangles (a measurement).
+    pub warning: bool,
 }
 
 fn um(per_um: f64, l: f64) -> f64 {

@@ -13,6 +13,7 @@ pub mod dump;
 pub mod experiment;
 pub mod measure;
 pub mod plot;
+pub mod summary;
 pub mod thermo;
 
 pub use experiment::Observer;

@@ -30,7 +30,9 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// Draws `data` as lines with markers into a `width × height` PNG at `path`.
 pub fn line_chart(path: &Path, data: &PlotData, size: (u32, u32)) -> Result<(), String> {
     register_font()?;
-    let points = || data.series.iter().flat_map(|(_, p)| p.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let bar = |e: f64| if e.is_finite() { e.abs() } else { 0.0 };
+    let marked = || data.markers.iter().flat_map(|m| m.points.iter().flat_map(|&(x, y, e)| [(x, y - bar(e)), (x, y + bar(e))]));
+    let points = || data.series.iter().flat_map(|(_, p)| p.iter().copied()).chain(marked()).filter(|(x, y)| x.is_finite() && y.is_finite());
     let (x_range, y_range) = match (range(points().map(|p| p.0)), range(points().map(|p| p.1))) {
         (Some(x), Some(y)) => (x, y),
         _ => return Err(format!("{}: nothing finite to plot", data.title)),
@@ -64,6 +66,23 @@ pub fn line_chart(path: &Path, data: &PlotData, size: (u32, u32)) -> Result<(), 
         if finite.len() <= 60 {
             chart.draw_series(finite.iter().map(|&p| Circle::new(p, 4, colour.filled()))).map_err(|e| fail(&e))?;
         }
+    }
+    let cap = 0.008 * (x_range.1 - x_range.0);
+    for (k, m) in data.markers.iter().enumerate() {
+        let colour = if m.warning { RGBColor(0, 0, 0) } else { COLOURS[(data.series.len() + k) % COLOURS.len()] };
+        let shown: Vec<(f64, f64, f64)> = m.points.iter().copied().filter(|&(x, y, _)| x.is_finite() && y.is_finite()).collect();
+        for &(x, y, e) in shown.iter().filter(|p| bar(p.2) > 0.0) {
+            let (lo, hi) = (y - bar(e), y + bar(e));
+            let lines = [vec![(x, lo), (x, hi)], vec![(x - cap, lo), (x + cap, lo)], vec![(x - cap, hi), (x + cap, hi)]];
+            chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, colour.stroke_width(1)))).map_err(|e| fail(&e))?;
+        }
+        let style = if m.warning { colour.stroke_width(2) } else { colour.filled() };
+        let drawn = if m.warning {
+            chart.draw_series(shown.iter().map(|&(x, y, _)| EmptyElement::at((x, y)) + Rectangle::new([(-7, -7), (7, 7)], style)))
+        } else {
+            chart.draw_series(shown.iter().map(|&(x, y, _)| EmptyElement::at((x, y)) + TriangleMarker::new((0, 0), 6, style)))
+        };
+        drawn.map_err(|e| fail(&e))?.label(m.label.as_str()).legend(move |(x, y)| Rectangle::new([(x + 5, y - 5), (x + 15, y + 5)], style));
     }
     chart
         .configure_series_labels()

@@ -13,8 +13,10 @@ pub mod model;
 pub mod spec;
 pub mod validate;
 pub mod native;
+pub mod overrides;
 
 pub use model::{CellParams, Fluid, Load, Model, Protocol, Stage, Walls};
+pub use overrides::Override;
 pub use spec::Scene;
 
 use std::path::{Path, PathBuf};
@@ -40,6 +42,12 @@ pub enum SceneError {
     Io(String),
     #[error("building the scene: {0}")]
     Engine(String),
+    /// A `--set KEY=VALUE` that cannot be applied, or whose value the scene refuses.
+    #[error("--set {text}: {message}")]
+    Override { text: String, message: String },
+    /// A failure while the protocol runs, the message leading with the phase (stage, step).
+    #[error("{0}")]
+    Run(String),
 }
 
 impl SceneError {
@@ -57,6 +65,8 @@ pub struct SourcedScene {
     pub source: String,
     /// The TOML text, to find a field's line for an error.
     pub text: String,
+    /// The `--set` overrides applied to the text (their fields have no line in it).
+    pub overrides: Vec<Override>,
     /// Folder that relative paths in the scene are relative to.
     pub dir: PathBuf,
 }
@@ -65,15 +75,47 @@ impl SourcedScene {
     /// Parses TOML text. Any input gives a scene or an error, never a panic.
     pub fn parse(text: &str, source: &str, dir: &Path) -> Result<SourcedScene, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse { source_name: source.to_string(), message: pinpoint(text, e) })?;
-        let sourced = SourcedScene { scene, source: source.to_string(), text: text.to_string(), dir: dir.to_path_buf() };
+        let sourced = SourcedScene { scene, source: source.to_string(), text: text.to_string(), overrides: vec![], dir: dir.to_path_buf() };
+        validate::check(&sourced)?;
+        Ok(sourced)
+    }
+
+    /// [`SourcedScene::parse`] of `text` with `overrides` applied first (`--set`). An error
+    /// caused by an override names it; errors elsewhere keep the file's lines.
+    pub fn parse_with(text: &str, source: &str, dir: &Path, overrides: &[Override]) -> Result<SourcedScene, SceneError> {
+        if overrides.is_empty() {
+            return SourcedScene::parse(text, source, dir);
+        }
+        let merged = overrides::apply(text, source, overrides)?;
+        let scene: Scene = match toml::from_str(&merged) {
+            Ok(scene) => scene,
+            Err(e) => {
+                // The first override after which the scene no longer parses is the culprit.
+                for k in 1..=overrides.len() {
+                    let partial = overrides::apply(text, source, &overrides[..k])?;
+                    if let Err(e) = toml::from_str::<Scene>(&partial) {
+                        if toml::from_str::<Scene>(&overrides::apply(text, source, &overrides[..k - 1])?).is_ok() {
+                            return Err(SceneError::Override { text: overrides[k - 1].text.clone(), message: e.message().to_string() });
+                        }
+                    }
+                }
+                return Err(SceneError::Parse { source_name: source.to_string(), message: pinpoint(text, e) });
+            }
+        };
+        let sourced = SourcedScene { scene, source: source.to_string(), text: text.to_string(), overrides: overrides.to_vec(), dir: dir.to_path_buf() };
         validate::check(&sourced)?;
         Ok(sourced)
     }
 
     /// A built-in name (`stretching`, ...) or a path to a scene file.
     pub fn load(name_or_path: &str) -> Result<SourcedScene, SceneError> {
+        SourcedScene::load_with(name_or_path, &[])
+    }
+
+    /// [`SourcedScene::load`] with `--set` overrides applied.
+    pub fn load_with(name_or_path: &str, overrides: &[Override]) -> Result<SourcedScene, SceneError> {
         if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
-            return SourcedScene::parse(text, &format!("builtin:{name}"), Path::new("."));
+            return SourcedScene::parse_with(text, &format!("builtin:{name}"), Path::new("."), overrides);
         }
         let path = Path::new(name_or_path);
         let text = std::fs::read_to_string(path).map_err(|e| {
@@ -83,7 +125,7 @@ impl SourcedScene {
                 names.join(", ")
             ))
         })?;
-        SourcedScene::parse(&text, name_or_path, path.parent().unwrap_or(Path::new(".")))
+        SourcedScene::parse_with(&text, name_or_path, path.parent().unwrap_or(Path::new(".")), overrides)
     }
 
     pub fn relative(&self, path: &Path) -> PathBuf {
@@ -96,6 +138,9 @@ impl SourcedScene {
 
     /// An error about `field` (dotted, e.g. `experiment.forces`), with its line if it is in the text.
     pub fn invalid(&self, field: &str, message: impl Into<String>) -> SceneError {
+        if let Some(o) = self.overrides.iter().rev().find(|o| o.touches(field)) {
+            return SceneError::Override { text: o.text.clone(), message: format!("{field}: {}", message.into()) };
+        }
         SceneError::Invalid { source_name: self.source.clone(), line: line_of(&self.text, field), field: field.to_string(), message: message.into() }
     }
 }

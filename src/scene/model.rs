@@ -11,7 +11,7 @@ use super::spec::*;
 use super::{SceneError, SourcedScene};
 use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
-use crate::engine::fire2::{minimize_fire2, Fire2};
+use crate::engine::fire2::minimize_fire2;
 use crate::engine::minimize::StopCriteria;
 use crate::engine::walls::{freeze_wall_layers, Channel, LayerFluid, Wall, WallLayers};
 use crate::engine::{Particle, Settings, SimBox, Simulation, State};
@@ -640,7 +640,7 @@ fn swell(
     spec: &MinimizeSpec,
 ) -> Result<Vec<Vec3>, SceneError> {
     let mut x = membrane.positions.clone();
-    let fire = Fire2::lammps();
+    let fire = spec.fire();
     let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations: spec.maxiter };
     for k in 1..=stages {
         let ratio = 1.0 + (swelling - 1.0) * k as f64 / stages as f64;

@@ -23,8 +23,8 @@ use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
-use crate::engine::fire2::{minimize_fire2, Fire2};
-use crate::engine::minimize::{MinimizeReport, StopCriteria};
+use crate::engine::fire2::minimize_fire2;
+use crate::engine::minimize::{MinimizeReport, StopCriteria, StopReason};
 use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
 use crate::kernels::pipette::{Contact, Pipette};
@@ -72,6 +72,14 @@ pub struct StageOutcome {
     pub index: usize,
     pub stage: Stage,
     pub minimize: MinimizeReport,
+}
+
+impl StageOutcome {
+    /// The minimisation stopped at a tolerance (force, or energy where the scene sets etol),
+    /// not at the iteration or uphill-restart limit.
+    pub fn converged(&self) -> bool {
+        matches!(self.minimize.reason, StopReason::ForceTolerance | StopReason::EnergyTolerance)
+    }
 }
 
 /// What the observers see at a sample: thermo, the membrane's energies and (unwrapped)
@@ -221,14 +229,14 @@ impl NativeRun {
                 let total = steps.unwrap_or(*scene_steps);
                 let every = every.max(1);
                 let report_every = (total / 200).max(1);
-                self.sim.setup().map_err(engine)?;
+                self.sim.setup().map_err(|e| SceneError::Run(format!("setting up the run: {e}")))?;
                 on(Event::Sample(&self.snapshot()));
                 let mut step = 0;
                 while step < total {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("running steps {} to {to}: {e}", step + 1)))?;
                     step = to;
                     if step % every == 0 {
                         on(Event::Sample(&self.snapshot()));
@@ -239,9 +247,18 @@ impl NativeRun {
             Protocol::QuasiStatic { stages, minimize: spec } => {
                 let max_iterations = steps.unwrap_or(spec.maxiter);
                 let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations };
-                let fire = Fire2::lammps();
+                let fire = spec.fire();
                 for (index, stage) in stages.iter().enumerate() {
-                    self.set_stage(stage)?;
+                    // Each stage starts from the previous stage's shape (a continuation in the
+                    // load); one that stops short of the tolerance is reported and the next runs.
+                    let phase = |e: EngineError| {
+                        let at = format!("minimising stage {} of {} ({})", index + 1, stages.len(), stage.label);
+                        match e {
+                            EngineError::Minimize { iteration, problem } => SceneError::Run(format!("{at}, iteration {iteration}: {problem}")),
+                            e => SceneError::Run(format!("{at}: {e}")),
+                        }
+                    };
+                    self.set_stage(stage).map_err(|e| SceneError::Run(format!("setting the load of stage {} ({}): {e}", index + 1, stage.label)))?;
                     let minimized = minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, |it| {
                         if it.iteration % 50 == 0 {
                             on(Event::Progress(Progress::Iteration {
@@ -253,7 +270,7 @@ impl NativeRun {
                             }));
                         }
                     })
-                    .map_err(|e| SceneError::Engine(format!("stage {} ({}): {e}", index + 1, stage.label)))?;
+                    .map_err(phase)?;
                     let mut snapshot = self.snapshot();
                     snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });
                     on(Event::Sample(&snapshot));

@@ -303,7 +303,9 @@ fn default_dump() -> u64 {
     1000
 }
 
-/// LAMMPS's `minimize etol ftol maxiter` (the engine's FIRE uses the same criteria).
+/// LAMMPS's `minimize etol ftol maxiter` (the engine's FIRE uses the same criteria), and the
+/// FIRE 2.0 step controls LAMMPS's `min_modify` sets (docs/quasistatic.md says how the
+/// defaults were chosen).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MinimizeSpec {
@@ -312,6 +314,37 @@ pub struct MinimizeSpec {
     /// Largest force on a vertex (model force units).
     pub ftol: f64,
     pub maxiter: u64,
+    /// Largest move of a coordinate in one FIRE step (model lengths; `min_modify dmax`).
+    #[serde(default = "default_dmax")]
+    pub dmax: f64,
+    /// Largest FIRE timestep, in multiples of the initial one (`min_modify tmax`).
+    #[serde(default = "default_tmax")]
+    pub tmax: f64,
+}
+
+/// FIRE's `dmax` unless the scene says otherwise (LAMMPS's default; it never limits a step of
+/// the built-in scenes).
+pub const DEFAULT_DMAX: f64 = 0.1;
+/// FIRE's `tmax` unless the scene says otherwise (LAMMPS's default). The stretching scene sets
+/// 5: with 10 the grown step exceeds what the stiff modes of a cell under 100 pN or more allow
+/// and FIRE restarts uphill until it gives up (docs/quasistatic.md). It is not the default
+/// because the swelling of a prestressed Nv = 500 cell (−15 pN/µm) folds with 5 and holds
+/// with 10 (tests/scene.rs).
+pub const DEFAULT_TMAX: f64 = 10.0;
+
+fn default_dmax() -> f64 {
+    DEFAULT_DMAX
+}
+fn default_tmax() -> f64 {
+    DEFAULT_TMAX
+}
+
+impl MinimizeSpec {
+    /// The FIRE 2.0 parameters of this spec: LAMMPS's defaults but `dmax` and `tmax` (the
+    /// limit of 2000 uphill restarts stays: LAMMPS 2025 no longer lets `min_modify` change it).
+    pub fn fire(&self) -> crate::engine::fire2::Fire2 {
+        crate::engine::fire2::Fire2 { dmax: self.dmax, tmax: self.tmax, ..crate::engine::fire2::Fire2::lammps() }
+    }
 }
 
 impl UnitsSpec {

@@ -206,6 +206,10 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
                 if m.maxiter == 0 {
                     return err("run.minimize", "maxiter must be ≥ 1".into());
                 }
+                positive("run.minimize", m.dmax)?;
+                if !(m.tmax.is_finite() && m.tmax >= 1.0) {
+                    return err("run.minimize", format!("tmax = {} must be ≥ 1 (the largest FIRE step over the initial one)", m.tmax));
+                }
             }
         }
     }
