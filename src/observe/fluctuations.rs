@@ -109,6 +109,7 @@ pub fn plots(name: &str, window: &Table, distribution: &Table) -> [PlotData; 2] 
                 ("mean + standard error".into(), pairs(w.clone(), rms.iter().zip(&err).map(|(r, e)| r + e).collect())),
                 ("mean − standard error".into(), pairs(w, rms.iter().zip(&err).map(|(r, e)| r - e).collect())),
             ],
+            markers: vec![],
         },
         PlotData {
             title: format!("{name}: distribution of the height deviations"),
@@ -118,6 +119,7 @@ pub fn plots(name: &str, window: &Table, distribution: &Table) -> [PlotData; 2] 
                 ("measured".into(), pairs(col(distribution, "height_nm"), col(distribution, "probability_per_nm"))),
                 ("Gaussian, same variance".into(), pairs(col(distribution, "height_nm"), col(distribution, "gaussian_per_nm"))),
             ],
+            markers: vec![],
         },
     ]
 }

@@ -156,6 +156,7 @@ pub fn profile_plot(name: &str, profiles: &Table) -> PlotData {
         x_label: "axial position from the mouth (µm; > 0 inside the pipette)".into(),
         y_label: "A/A0".into(),
         series,
+        markers: vec![],
     }
 }
 

@@ -16,6 +16,7 @@ pub mod fluctuations;
 pub mod measure;
 pub mod micropipette;
 pub mod plot;
+pub mod summary;
 pub mod thermo;
 
 pub use experiment::Observer;

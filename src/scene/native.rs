@@ -23,8 +23,8 @@ use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
-use crate::engine::fire2::{minimize_fire2, Fire2};
-use crate::engine::minimize::{MinimizeReport, StopCriteria};
+use crate::engine::fire2::minimize_fire2;
+use crate::engine::minimize::{MinimizeReport, StopCriteria, StopReason};
 use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
 use crate::kernels::pipette::{Contact, Pipette};
@@ -74,6 +74,14 @@ pub struct StageOutcome {
     pub minimize: MinimizeReport,
 }
 
+impl StageOutcome {
+    /// The minimisation stopped at a tolerance (force, or energy where the scene sets etol),
+    /// not at the iteration or uphill-restart limit.
+    pub fn converged(&self) -> bool {
+        matches!(self.minimize.reason, StopReason::ForceTolerance | StopReason::EnergyTolerance)
+    }
+}
+
 /// What the observers see at a sample: thermo, the membrane's energies and (unwrapped)
 /// positions in membrane-id order, all in model units.
 #[derive(Debug, Clone)]
@@ -117,11 +125,6 @@ pub enum Event<'a> {
 
 fn engine(e: EngineError) -> SceneError {
     SceneError::Engine(e.to_string())
-}
-
-/// An error of the run itself (its message names the step), not of building it.
-fn running(e: EngineError) -> SceneError {
-    SceneError::Run(e.to_string())
 }
 
 /// The engine simulation of `model` on `threads` worker threads (see the module docs).
@@ -228,12 +231,12 @@ impl NativeRun {
                 let total = relax + steps.unwrap_or(*scene_steps);
                 let every = every.max(1);
                 let report_every = (total / 200).max(1);
-                self.sim.setup().map_err(engine)?;
+                self.sim.setup().map_err(|e| SceneError::Run(format!("setting up the run: {e}")))?;
                 // The relaxation stage: steps without samples.
                 let mut step = 0;
                 while step < relax {
                     let to = ((step / report_every + 1) * report_every).min(relax);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(engine)?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("relaxing, steps {} to {to}: {e}", step + 1)))?;
                     step = to;
                     on(Event::Progress(Progress::Step { step, steps: total }));
                 }
@@ -242,7 +245,7 @@ impl NativeRun {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(running)?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("running steps {} to {to}: {e}", step + 1)))?;
                     step = to;
                     // The last step is always sampled, whatever its remainder.
                     if step % every == 0 || step == total {
@@ -254,9 +257,18 @@ impl NativeRun {
             Protocol::QuasiStatic { stages, minimize: spec } => {
                 let max_iterations = steps.unwrap_or(spec.maxiter);
                 let stop = StopCriteria { etol: spec.etol, ftol: spec.ftol, max_iterations };
-                let fire = Fire2::lammps();
+                let fire = spec.fire();
                 for (index, stage) in stages.iter().enumerate() {
-                    self.set_stage(stage)?;
+                    // Each stage starts from the previous stage's shape (a continuation in the
+                    // load); one that stops short of the tolerance is reported and the next runs.
+                    let phase = |e: EngineError| {
+                        let at = format!("minimising stage {} of {} ({})", index + 1, stages.len(), stage.label);
+                        match e {
+                            EngineError::Minimize { iteration, problem } => SceneError::Run(format!("{at}, iteration {iteration}: {problem}")),
+                            e => SceneError::Run(format!("{at}: {e}")),
+                        }
+                    };
+                    self.set_stage(stage).map_err(|e| SceneError::Run(format!("setting the load of stage {} ({}): {e}", index + 1, stage.label)))?;
                     let minimized = minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, |it| {
                         if it.iteration % 50 == 0 {
                             on(Event::Progress(Progress::Iteration {
@@ -268,7 +280,7 @@ impl NativeRun {
                             }));
                         }
                     })
-                    .map_err(|e| SceneError::Run(format!("stage {} ({}): {e}", index + 1, stage.label)))?;
+                    .map_err(phase)?;
                     let mut snapshot = self.snapshot();
                     snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });
                     on(Event::Sample(&snapshot));
