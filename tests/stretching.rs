@@ -2,7 +2,8 @@
 //! with its shipped minimiser settings (docs/quasistatic.md), and the converged shapes
 //! follow the optical-tweezers measurement of Mills et al. (2004).
 //!
-//! CI runs the scene at Nv = 200 (about a minute); the shipped Nv = 500 is the ignored test,
+//! CI runs the scene at Nv = 300 (a few minutes; at Nv = 200 the bilayer folds at 100 pN, the
+//! 2-µm bead patch being about two edges across); the shipped Nv = 500 is the ignored test,
 //! `cargo test --profile test --features lammps --test stretching -- --ignored` (6 to 7 minutes
 //! on a loaded 2-core machine).
 
@@ -56,7 +57,7 @@ fn assert_monotonic(d: &[(f64, f64, f64)]) {
 
 #[test]
 fn every_stage_of_the_stretching_scene_converges_at_a_reduced_resolution() {
-    let (outcomes, d) = stretch(&["cell.nv=200"]);
+    let (outcomes, d) = stretch(&["cell.nv=300"]);
     assert_every_stage_converged(&outcomes, 6);
     assert_monotonic(&d);
 }
