@@ -30,8 +30,7 @@ pub const BYTES_PER_PAIR: u64 = 8;
 pub const BYTES_PER_GRID_CELL: u64 = 16;
 /// The engine's neighbour skin (model lengths), added to the cutoff of the lists.
 const SKIN: f64 = 0.3;
-/// Bytes of one trajectory line (`id type x y z`) and of one data-file particle.
-const TRAJECTORY_LINE: u64 = 80;
+/// Bytes of one data-file particle (its atom, velocity and per-atom lines).
 const DATA_LINE: u64 = 300;
 
 /// The limit set by `--max-memory` (bytes; 0: none set, use the machine's).
@@ -105,12 +104,6 @@ impl Estimate {
     pub fn memory(&self) -> f64 {
         self.membrane_bytes + self.fluid_bytes + self.neighbour_bytes + self.grid_bytes
     }
-    /// The trajectory (membrane only, one frame every `dump_every` steps) and thermo of a
-    /// dynamic run of `steps`, or of a quasi-static one (a frame per stage).
-    pub fn run_output(&self, frames: f64, samples: f64) -> f64 {
-        frames * self.membrane_particles * TRAJECTORY_LINE as f64 + samples * 400.0
-    }
-
     /// The part that costs most, with the scene field behind it.
     fn cause(&self, scene: &super::Scene) -> (&'static str, String) {
         let parts = [
