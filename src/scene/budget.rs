@@ -1,6 +1,6 @@
 //! Resource bounds, checked from the scene before anything is allocated: the particle count,
 //! the memory of the particles, the membrane topology and the neighbour lists, and the size of
-//! the files a run or a deck writes. A scene above the budget is refused with the estimate and
+//! the data file `rbc gen` writes. A scene above the budget is refused with the estimate and
 //! the field that drives it, instead of growing until the out-of-memory killer or an `alloc`
 //! abort stops it.
 //!
