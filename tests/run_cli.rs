@@ -30,7 +30,7 @@ fn rbc_run_without_a_scene_runs_the_default_and_writes_every_output() {
         assert_eq!(row[17], 0.0, "leaked particles: {row:?}");
     }
     let traj = std::fs::read_to_string(dir.join("traj.lammpstrj")).unwrap();
-    assert_eq!(traj.lines().filter(|l| *l == "ITEM: TIMESTEP").count(), 1, "a frame at step 0 (the next is at 100)");
+    assert_eq!(traj.lines().filter(|l| *l == "ITEM: TIMESTEP").count(), 2, "frames at step 0 and at the last step, 60 (the dump interval is 100)");
     assert_eq!(traj.lines().nth(3), Some("1000"), "1000 membrane particles per frame");
     let png = std::fs::read(dir.join("fluctuations.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
