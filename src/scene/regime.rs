@@ -119,7 +119,7 @@ impl Regime {
     pub fn violations(&self) -> Vec<String> {
         [("Re", self.reynolds), ("Ma", self.mach), ("ηγ̇/K", self.stress_over_bulk)]
             .into_iter()
-            .filter(|(_, v)| !(*v <= LIMIT))
+            .filter(|(_, v)| v.is_nan() || *v > LIMIT)
             .map(|(n, v)| format!("{n} = {}", sig(v)))
             .collect()
     }
