@@ -175,7 +175,9 @@ fn scene_parsing_never_panics() {
 /// −15 pN/µm on 500): an error naming the folded triangle and what to change.
 #[test]
 fn a_compressive_prestress_that_folds_a_coarse_mesh_says_what_to_change() {
-    let prestressed = builtin("micropipette").replace("cytoskeleton = \"stress-free\"", "prestress = -30.0\ncytoskeleton = \"prestressed\"");
+    let coarse = builtin("micropipette").replace("nv = 3000", "nv = 500");
+    assert!(coarse.contains("nv = 500"), "scenes/micropipette.toml changed its nv line");
+    let prestressed = coarse.replace("cytoskeleton = \"stress-free\"", "prestress = -30.0\ncytoskeleton = \"prestressed\"");
     let e = Model::build(&parse(&prestressed).unwrap()).err().expect("the Nv = 500 cell folds").to_string();
     assert!(e.contains("swelling to V/V0") && e.contains("is inverted"), "{e}");
     assert!(e.contains("use a finer mesh (cell.nv = 2000 holds at -30 pN/µm)"), "{e}");
