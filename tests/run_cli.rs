@@ -11,9 +11,9 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
 }
 
 #[test]
-fn rbc_run_without_a_scene_runs_the_default_and_writes_every_output() {
+fn rbc_run_of_a_dynamic_scene_writes_every_output() {
     let dir = std::env::temp_dir().join(format!("rbc-run-test-{}", std::process::id()));
-    let out = rbc(&["run", "--steps", "60"], &dir);
+    let out = rbc(&["run", "fluctuations", "--steps", "60", "--set", "run.thermo_every=20", "--set", "run.dump_every=100"], &dir);
     assert!(out.status.success(), "rbc run failed: {}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("100.0 %"), "no progress line");
     let observables = std::fs::read_to_string(dir.join("observables.csv")).unwrap();
@@ -115,7 +115,7 @@ fn every_run_writes_summary_json_and_clears_the_last_runs_outputs() {
     for stale in ["stretching.png", "profiles.csv", "keep.txt"] {
         std::fs::write(dir.join(stale), "from an earlier run").unwrap();
     }
-    let out = rbc(&["run", "--steps", "40"], &dir);
+    let out = rbc(&["run", "fluctuations", "--steps", "40", "--set", "run.thermo_every=20"], &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!dir.join("stretching.png").exists() && !dir.join("profiles.csv").exists(), "the earlier run's outputs are gone");
     assert!(dir.join("keep.txt").exists(), "files no run wrote stay");
@@ -126,5 +126,51 @@ fn every_run_writes_summary_json_and_clears_the_last_runs_outputs() {
     assert!(rms > 0.0 && rms.is_finite(), "{s}");
     let manifest = std::fs::read_to_string(dir.join(".rbc-run-outputs")).unwrap();
     assert!(manifest.lines().any(|l| l == "summary.json") && manifest.lines().any(|l| l == "fluctuations.png"), "{manifest}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The first run a newcomer sees (README, "First run"): `rbc run` without a scene is the
+/// built-in stretching scene; every stage reaches the scene's force tolerance (its own
+/// convergence criterion), and the README quotes its output exactly as the program prints it
+/// (the header line, the result lines and the files, all but the wall time).
+#[test]
+fn the_default_run_converges_and_the_readme_quotes_its_output() {
+    let dir = std::env::temp_dir().join(format!("rbc-run-default-{}", std::process::id()));
+    let out = rbc(&["run"], &dir);
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "rbc run failed: {stderr}");
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["scene"].as_str(), Some("stretching"), "{s}");
+    assert_eq!(s["converged"].as_bool(), Some(true), "{s}");
+    let ftol = s["ftol_model"].as_f64().unwrap();
+    let stages = s["stages"].as_array().unwrap();
+    assert_eq!(stages.len() as u64, s["stages_planned"].as_u64().unwrap());
+    for stage in stages {
+        assert_eq!(stage["converged"].as_bool(), Some(true), "{stage}");
+        assert!(stage["residual_force_model"].as_f64().unwrap() < ftol, "{stage}");
+    }
+
+    // What the program printed, as the README shows it: the header (stderr's first line),
+    // then stdout, with this test's output folder written as the default one and the wall
+    // time of the last line left out.
+    let without_time = |line: &str| line.rfind(" (").map_or(line.to_string(), |k| line[..k].to_string());
+    let mut printed: Vec<String> = vec![stderr.lines().next().unwrap_or_default().to_string()];
+    printed.extend(stdout.lines().map(|l| l.replace(&format!("{}/", dir.display()), "out/stretching/")));
+    let last = printed.len() - 1;
+    printed[last] = without_time(&printed[last]);
+
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let block = readme
+        .split("<!-- first-run -->")
+        .nth(1)
+        .and_then(|rest| rest.split("<!-- /first-run -->").next())
+        .expect("README.md has a <!-- first-run --> ... <!-- /first-run --> block");
+    let mut quoted: Vec<String> =
+        block.lines().skip_while(|l| !l.starts_with("$ cargo run --release -- run")).skip(1).take_while(|l| !l.starts_with("```")).map(String::from).collect();
+    let last = quoted.len().saturating_sub(1);
+    if let Some(l) = quoted.get_mut(last) {
+        *l = without_time(l);
+    }
+    assert_eq!(quoted, printed, "README.md's first run is not what `rbc run` prints now: rerun `cargo run --release -- run` and paste its output");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -14,11 +14,10 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The scene `rbc run` runs when none is named, and its steps unless `--steps` says otherwise.
-pub const DEFAULT_SCENE: &str = "fluctuations";
-pub const DEFAULT_STEPS: u64 = 400;
-pub const DEFAULT_THERMO_EVERY: u64 = 20;
-pub const DEFAULT_DUMP_EVERY: u64 = 100;
+/// The scene `rbc run` runs when none is named, as shipped: optical-tweezers stretching, a
+/// quasi-static result that converges in about a minute and has a measurement to compare with
+/// (Mills et al. 2004; docs/quasistatic.md).
+pub const DEFAULT_SCENE: &str = "stretching";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Engine {
@@ -32,8 +31,9 @@ pub enum Engine {
 ///
 /// SCENE is a built-in scene (stretching, micropipette, fluctuations, tank-treading,
 /// channel-flow) or a scene file (TOML, docs/scenes.md). Without SCENE, the built-in
-/// `fluctuations` scene runs for 400 steps, sampled every 20 with a frame every 100
-/// (about a second in a release build).
+/// `stretching` scene runs as shipped: a two-component cell pulled by two bead patches at
+/// 0-200 pN, one minimisation per force, compared with the optical-tweezers measurements of
+/// Mills et al. (2004) (about a minute on two cores).
 ///
 /// Units. Scene files are in physical units (µm, pN, Pa, Pa·s, J, K, 1/s); the engine works in
 /// the model units the scene's [units] match derives (`rbc units` prints them). The outputs
@@ -45,7 +45,7 @@ pub enum Engine {
 /// minimisation (quasi-static scenes: stretching, micropipette).
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Built-in scene name or path to a scene file (default: fluctuations, 400 steps).
+    /// Built-in scene name or path to a scene file (default: stretching).
     pub scene: Option<String>,
     /// Which engine runs the scene.
     #[arg(long, value_enum, default_value_t = Engine::Native)]
@@ -119,13 +119,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         Engine::Lammps => Some(super::check::plugin_path(args.plugin.clone())?),
         Engine::Native => None,
     };
-    let steps = args.steps.or(args.scene.is_none().then_some(DEFAULT_STEPS));
-    let mut sourced = SourcedScene::load_with(name, &args.set)?;
-    if args.scene.is_none() {
-        // The short default run samples often enough to show its time series.
-        sourced.scene.run.thermo_every = DEFAULT_THERMO_EVERY;
-        sourced.scene.run.dump_every = DEFAULT_DUMP_EVERY;
-    }
+    let steps = args.steps;
+    let sourced = SourcedScene::load_with(name, &args.set)?;
     let model = Model::build(&sourced)?;
     let dir = args.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&model.scene.name));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -23,7 +23,7 @@ use crate::mesh::Topology;
 use crate::model::cell::CellKind;
 use crate::model::units::Quantity;
 use crate::scene::native::Snapshot;
-use crate::scene::spec::Experiment;
+use crate::scene::spec::{CellModel, Experiment};
 use crate::scene::{Load, Model, SceneError};
 use crate::Vec3;
 
@@ -311,12 +311,30 @@ impl Observer {
         };
         let value = |key: &str| self.headline(model).into_iter().find(|(k, _)| *k == key).map_or(f64::NAN, |(_, v)| v);
         match &self.kind {
-            Kind::Stretching => col("force_pN")
-                .iter()
-                .zip(col("axial_diameter_um").iter().zip(col("transverse_diameter_um")))
-                .enumerate()
-                .map(|(k, (f, (a, tr)))| format!("F = {f} pN: axial diameter = {a:.4} µm, transverse diameter = {tr:.4} µm{}", verdict(k)))
-                .collect(),
+            Kind::Stretching => {
+                let (force, axial, transverse) = (col("force_pN"), col("axial_diameter_um"), col("transverse_diameter_um"));
+                let mut lines: Vec<String> = (0..force.len())
+                    .map(|k| format!("F = {} pN: axial diameter = {:.4} µm, transverse diameter = {:.4} µm{}", force[k], axial[k], transverse[k], verdict(k)))
+                    .collect();
+                let converged = col("converged").iter().filter(|&&c| c == 1.0).count();
+                if let crate::scene::Protocol::QuasiStatic { stages, minimize } = &model.protocol {
+                    let how_many = if converged == stages.len() { format!("all {converged}") } else { format!("{converged} of {}", stages.len()) };
+                    let ftol_pn = model.units.to_si(Quantity::Force, minimize.ftol) * 1e12;
+                    lines.push(format!("{how_many} stages converged to ftol = {:e} model force units ({ftol_pn:.1e} pN)", minimize.ftol));
+                }
+                let patch_diameter = match &model.scene.experiment {
+                    Experiment::Stretching { patch_diameter, .. } => *patch_diameter,
+                    _ => f64::NAN,
+                };
+                let edge = micropipette::mean_edge(&model.membrane.positions, surface(model).1) / self.per_um;
+                lines.push(format!(
+                    "Nv = {}: mean edge {edge:.3} µm, {:.1} edges across the {patch_diameter} µm bead patch (Nv = 1000 moves the diameters by up to 0.2 µm: docs/quasistatic.md)",
+                    self.nv,
+                    patch_diameter / edge
+                ));
+                lines.extend(mills_comparison(&force, &axial, &transverse));
+                lines
+            }
             Kind::Micropipette { frame, mean_edge, stages } => {
                 let rp = frame.radius / self.per_um;
                 let mut lines = vec![format!(
@@ -459,7 +477,14 @@ impl Observer {
         };
         match &self.kind {
             Kind::Stretching => PlotData {
-                title: format!("{name}: diameters against force"),
+                title: {
+                    let converged = col("converged").iter().filter(|&&c| c == 1.0).count();
+                    let cell = match model.scene.cell.model {
+                        CellModel::TwoComponent => "two-component",
+                        CellModel::OneComponent => "one-component",
+                    };
+                    format!("{name}: diameters against force ({cell}, Nv = {}, {converged} of {} stages converged)", self.nv, t.rows.len())
+                },
                 x_label: "force on each bead F (pN)".into(),
                 y_label: "diameter (µm)".into(),
                 series: vec![series("axial D_A", col("force_pN"), col("axial_diameter_um")), series("transverse D_T", col("force_pN"), col("transverse_diameter_um"))],
@@ -527,6 +552,41 @@ pub const MILLS_2004: [[f64; 7]; 12] = [
     [172.8, 16.070, 14.264, 17.876, 4.596, 4.083, 5.048],
     [193.0, 16.296, 14.489, 18.020, 4.391, 3.755, 4.945],
 ];
+
+/// The run against [`MILLS_2004`] at the measured forces within the run's range, the model
+/// interpolated linearly between its stages: how many measured means it meets within one
+/// standard deviation (half the error bar), and the values at the largest such force.
+fn mills_comparison(force: &[f64], axial: &[f64], transverse: &[f64]) -> Vec<String> {
+    let at = |f: f64, d: &[f64]| {
+        let k = force.windows(2).position(|w| w[0] <= f && f <= w[1])?;
+        let t = (f - force[k]) / (force[k + 1] - force[k]);
+        Some(d[k] + t * (d[k + 1] - d[k]))
+    };
+    let (mut n, mut within_a, mut within_t, mut last) = (0, 0, 0, None);
+    for r in &MILLS_2004 {
+        let (Some(a), Some(t)) = (at(r[0], axial), at(r[0], transverse)) else { continue };
+        n += 1;
+        within_a += usize::from((a - r[1]).abs() <= 0.5 * (r[3] - r[2]));
+        within_t += usize::from((t - r[4]).abs() <= 0.5 * (r[6] - r[5]));
+        last = Some((r, a, t));
+    }
+    let Some((r, a, t)) = last else { return Vec::new() };
+    vec![
+        format!(
+            "against Mills et al. 2004 (optical tweezers, mean ± SD, {n} forces from {} to {} pN): D_A within 1 SD at {within_a} of {n}, D_T at {within_t} of {n}",
+            MILLS_2004[0][0],
+            r[0]
+        ),
+        format!(
+            "at {} pN: D_A = {a:.2} µm (measured {:.2} ± {:.2}), D_T = {t:.2} µm (measured {:.2} ± {:.2})",
+            r[0],
+            r[1],
+            0.5 * (r[3] - r[2]),
+            r[4],
+            0.5 * (r[6] - r[5])
+        ),
+    ]
+}
 
 /// [`MILLS_2004`] as markers with error bars (half the bar's length).
 fn stretching_measurement() -> Vec<Markers> {
