@@ -28,7 +28,9 @@ fn every_builtin_scene_builds() {
         let s = SourcedScene::load(name).unwrap();
         let m = Model::build(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(m.scene.name, name);
-        assert_eq!(m.nmembrane(), 1000, "{name}: two networks of 500 vertices");
+        // The micropipette resolves its pipette with 3000 vertices (docs/micropipette.md).
+        let nv = if *name == "micropipette" { 3000 } else { 500 };
+        assert_eq!(m.nmembrane(), 2 * nv, "{name}: two networks of {nv} vertices");
         m.initial.validate().unwrap();
         eprintln!("{name}: {} particles, box {:?}, fixed {}, load {:?}", m.initial.len(), m.sim_box.len().as_slice(), m.fixed.len(), match &m.load { Load::None => "none".to_string(), Load::Patches { minus, plus } => format!("patches {} {}", minus.len(), plus.len()), Load::Pipette { radius, .. } => format!("pipette {radius}") });
     }
