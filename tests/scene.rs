@@ -29,7 +29,7 @@ fn every_builtin_scene_builds() {
         let m = Model::build(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(m.scene.name, name);
         // The micropipette resolves its pipette with 3000 vertices (docs/micropipette.md).
-        let nv = if *name == "micropipette" { 3000 } else { 500 };
+        let nv = if name == "micropipette" { 3000 } else { 500 };
         assert_eq!(m.nmembrane(), 2 * nv, "{name}: two networks of {nv} vertices");
         m.initial.validate().unwrap();
         eprintln!("{name}: {} particles, box {:?}, fixed {}, load {:?}", m.initial.len(), m.sim_box.len().as_slice(), m.fixed.len(), match &m.load { Load::None => "none".to_string(), Load::Patches { minus, plus } => format!("patches {} {}", minus.len(), plus.len()), Load::Pipette { radius, .. } => format!("pipette {radius}") });
