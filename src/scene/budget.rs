@@ -62,7 +62,8 @@ fn available_memory() -> Option<u64> {
 /// A size such as `8G`, `512M`, `1.5GiB`, `2e9` (bytes): binary multiples K, M, G, T.
 pub fn parse_size(text: &str) -> Result<u64, String> {
     let t = text.trim();
-    let digits = t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len());
+    // The unit is the trailing letters, so that an exponent (`2e9`) stays in the number.
+    let digits = t.trim_end_matches(|c: char| c.is_ascii_alphabetic()).len();
     let (number, unit) = t.split_at(digits);
     let value: f64 = number.trim().parse().map_err(|_| format!("{text:?} is not a size (examples: 8G, 512M, 2e9)"))?;
     let scale = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
