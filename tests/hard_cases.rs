@@ -125,7 +125,7 @@ fn a_temperature_outside_liquid_water_is_refused() {
 
 #[test]
 fn a_pipette_wider_than_the_cell_an_attachment_longer_than_its_contact_and_dt_1_are_refused() {
-    let e = build_error(&edited("micropipette", &[("nv = 500", "nv = 100"), ("pipette_radius = 0.75", "pipette_radius = 4"), ("swelling = 1.2", "swelling = 1.0")]));
+    let e = build_error(&edited("micropipette", &[("nv = 3000", "nv = 100"), ("pipette_radius = 0.75", "pipette_radius = 4"), ("swelling = 1.2", "swelling = 1.0")]));
     assert!(e.contains("experiment.pipette_radius") && e.contains("not narrower than the cell"), "{e}");
     let e = build_error(&edited("channel-flow", &[("length = 2.5", "length = 50")]));
     assert!(e.contains("experiment.attachment.length") && e.contains("longer than the cell's contact"), "{e}");
@@ -180,10 +180,14 @@ fn a_scene_refuses_an_inward_mesh_as_rbc_mesh_does() {
 
 #[test]
 fn type_errors_inside_inline_tables_and_arrays_name_the_field() {
+    // The line of a key in a built-in scene, 1-based.
+    let line_of = |name: &str, key: &str| builtin(name).lines().position(|l| l.contains(key)).map(|k| k + 1).unwrap();
     let e = build_error(&edited("channel-flow", &[("length = 2.5 }", "length = \"2.5\" }")]));
-    assert!(e.contains("field `experiment.attachment.length`") && e.contains("line 28"), "{e}");
+    let line = line_of("channel-flow", "length = 2.5 }");
+    assert!(e.contains("field `experiment.attachment.length`") && e.contains(&format!("line {line}")), "{e}");
     let e = build_error(&edited("stretching", &[("forces = [0.0,", "forces = [\"a\","), ]));
-    assert!(e.contains("field `experiment.forces`") && e.contains("line 21"), "{e}");
+    let line = line_of("stretching", "forces = [0.0,");
+    assert!(e.contains("field `experiment.forces`") && e.contains(&format!("line {line}")), "{e}");
 }
 
 #[test]
@@ -266,7 +270,7 @@ fn stretching_at_400_and_1000_pn_and_wlc_near_full_extension() {
 
 #[test]
 fn aspiration_at_500_pa() {
-    let text = edited("micropipette", &[("nv = 500", "nv = 100"), ("swelling = 1.2", "swelling = 1.0")]);
+    let text = edited("micropipette", &[("nv = 3000", "nv = 100"), ("swelling = 1.2", "swelling = 1.0")]);
     let text = regex_free_replace_list(&text, "pressures", "pressures = [500.0]");
     if let Err(e) = outcome(&text, 300) {
         assert!(clear(&e), "{e}");
