@@ -21,7 +21,7 @@
 //! Sums over particles run in id order, as LAMMPS's single rank sums its atoms when their order
 //! is the data file's (the scene decks switch LAMMPS's atom sorting off for that reason).
 
-use super::minimize::{evaluate, MinimizeReport, MinimizeStep, StopCriteria, StopReason};
+use super::minimize::{evaluate, MinimizeReport, MobileOrder, MinimizeStep, StopCriteria, StopReason};
 use super::{EngineError, Simulation};
 use crate::geom::Vec3;
 
@@ -66,20 +66,8 @@ pub fn minimize_fire2(
     }
     stop.validate()?;
     // Mobile particles in id order; the state is re-sorted by the engine at list rebuilds.
-    let order = |sim: &Simulation| {
-        let s = sim.state();
-        let mut o: Vec<usize> = (0..s.len()).filter(|&i| !s.frozen[i]).collect();
-        o.sort_unstable_by_key(|&i| s.ids[i]);
-        o
-    };
-    {
-        let s = sim.state_mut();
-        for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-            if !frozen {
-                *v = Vec3::zeros();
-            }
-        }
-    }
+    let mut order = MobileOrder::default();
+    sim.state_mut().zero_mobile_velocities();
     let (mut energy, _) = evaluate(sim, 0)?;
     let (mut dt, mut alpha) = (dt0, fire.alpha0);
     let (dtmax, dtmin) = (fire.tmax * dt0, fire.tmin * dt0);
@@ -90,7 +78,7 @@ pub fn minimize_fire2(
             break StopReason::MaxIterations;
         }
         iteration += 1;
-        let mobile = order(sim);
+        let mobile = order.refresh(sim);
         let s = sim.state();
         let power: f64 = mobile.iter().map(|&i| s.v[i].dot(&s.f[i])).sum();
         let (mut keep, mut steer) = (1.0, 0.0);
@@ -117,7 +105,7 @@ pub fn minimize_fire2(
                 break StopReason::UphillLimit;
             }
             let s = sim.state_mut();
-            for &i in &mobile {
+            for &i in mobile {
                 let v = s.v[i];
                 s.x[i] -= v * (0.5 * dt);
                 s.v[i] = Vec3::zeros();
@@ -129,11 +117,11 @@ pub fn minimize_fire2(
             // LAMMPS, this evaluation's energy is not the iteration's).
             evaluate(sim, iteration)?;
         }
-        let mobile = order(sim);
+        let mobile = order.refresh(sim);
         let s = sim.state();
         let mass = |i: usize| s.masses[s.types[i] as usize];
         let mut dtv = dt;
-        for &i in &mobile {
+        for &i in mobile {
             let v = if restarted { s.f[i] * (dt / mass(i)) } else { s.v[i] };
             let vmax = v.x.abs().max(v.y.abs()).max(v.z.abs());
             if dtv * vmax > fire.dmax {
@@ -141,7 +129,7 @@ pub fn minimize_fire2(
             }
         }
         let s = sim.state_mut();
-        for &i in &mobile {
+        for &i in mobile {
             let f = s.f[i];
             let mut v = s.v[i] + f * (dtv / s.masses[s.types[i] as usize]);
             if power > 0.0 {
@@ -165,12 +153,8 @@ pub fn minimize_fire2(
             break StopReason::ForceTolerance;
         }
     };
-    let s = sim.state_mut();
-    for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-        if !frozen {
-            *v = Vec3::zeros();
-        }
-    }
+    sim.state_mut().zero_mobile_velocities();
+    let s = sim.state();
     let max_force = (0..s.len()).filter(|&i| !s.frozen[i]).map(|i| s.f[i].norm()).fold(0.0, f64::max);
     Ok(MinimizeReport { iterations: iteration, energy, max_force, reason })
 }

@@ -2,7 +2,8 @@
 //! relax the shape under the load, change the load, relax again): the stopping criteria,
 //! reports and per-iteration records shared by the two minimisers, and overdamped relaxation.
 //! The scenes minimise by FIRE 2.0 exactly as LAMMPS's `min_style fire` does
-//! ([`super::fire2`]), so that both back ends follow the same path.
+//! ([`super::fire2`]), so that both back ends follow the same path, or, where every force
+//! derives from an energy, by L-BFGS ([`super::lbfgs`]), which LAMMPS lacks.
 //!
 //! A minimiser drives the [`Simulation`]'s forces as they are: the DPD pairs and every
 //! [`Contribution`](super::Contribution). A minimisation is meaningful only for conservative
@@ -11,7 +12,6 @@
 //! neither move nor count in the force criterion.
 
 use super::{EngineError, Simulation};
-use crate::geom::Vec3;
 
 /// When to stop, as LAMMPS's `minimize etol ftol maxiter maxeval`, with the force criterion on
 /// the largest force on one particle. The comparisons are strict, as in LAMMPS, so a tolerance
@@ -47,6 +47,10 @@ pub enum StopReason {
     MaxIterations,
     /// FIRE made more uphill restarts than its limit (LAMMPS `vdfmax`).
     UphillLimit,
+    /// L-BFGS: no step along the gradient lowered the energy (LAMMPS's "linesearch alpha is
+    /// zero"), at a point where the force is still above ftol: round-off or forces that do not
+    /// derive from the energy.
+    LineSearch,
 }
 
 impl StopReason {
@@ -57,6 +61,7 @@ impl StopReason {
             StopReason::ForceTolerance => "force tolerance",
             StopReason::MaxIterations => "max iterations",
             StopReason::UphillLimit => "max number of uphill restarts (vdfmax)",
+            StopReason::LineSearch => "linesearch alpha is zero",
         }
     }
 }
@@ -82,6 +87,29 @@ pub struct MinimizeStep {
     /// restarted, dropping the velocities. Overdamped relaxation: the energy rose.
     pub uphill: bool,
     pub dt: f64,
+}
+
+/// The mobile particles' state indices in id order, re-sorted only when the state's order
+/// changed (the engine re-sorts at neighbour-list rebuilds). Sums over them run in id order,
+/// as LAMMPS's single rank sums its atoms in the data file's order.
+#[derive(Debug, Default)]
+pub(super) struct MobileOrder {
+    ids: Vec<u32>,
+    frozen: Vec<bool>,
+    order: Vec<usize>,
+}
+
+impl MobileOrder {
+    pub(super) fn refresh(&mut self, sim: &Simulation) -> &[usize] {
+        let s = sim.state();
+        if s.ids != self.ids || s.frozen != self.frozen {
+            self.ids.clone_from(&s.ids);
+            self.frozen.clone_from(&s.frozen);
+            self.order = (0..s.len()).filter(|&i| !s.frozen[i]).collect();
+            self.order.sort_unstable_by_key(|&i| s.ids[i]);
+        }
+        &self.order
+    }
 }
 
 /// Energy and largest mobile force at the current positions, checked finite.
@@ -135,14 +163,7 @@ pub fn relax_overdamped(
         )));
     }
     stop.validate()?;
-    {
-        let s = sim.state_mut();
-        for (v, &frozen) in s.v.iter_mut().zip(&s.frozen) {
-            if !frozen {
-                *v = Vec3::zeros();
-            }
-        }
-    }
+    sim.state_mut().zero_mobile_velocities();
     let (mut energy, mut max_force) = evaluate(sim, 0)?;
     let mut iteration = 0;
     let reason = loop {

@@ -30,6 +30,7 @@ pub mod fill;
 pub mod bounce;
 pub mod walls;
 pub mod fire2;
+pub mod lbfgs;
 pub mod minimize;
 pub mod loads;
 

@@ -214,6 +214,10 @@ pub struct NeighborList {
     /// would otherwise outnumber the fluid's many times over.
     listed: Vec<bool>,
     ntypes: usize,
+    /// The box, for [`Self::needs_rebuild`] when no pair is listed.
+    lo: Vec3,
+    hi: Vec3,
+    periodic: [bool; 3],
 }
 
 impl NeighborList {
@@ -234,6 +238,9 @@ impl NeighborList {
             builds: 0,
             listed: Vec::new(),
             ntypes: 0,
+            lo: sim_box.lo(),
+            hi: sim_box.hi(),
+            periodic: sim_box.periodic(),
         })
     }
 
@@ -288,10 +295,18 @@ impl NeighborList {
     }
 
     /// Whether some particle has moved more than skin/2 since the last build (always true
-    /// before the first build or when the particle count changed).
+    /// before the first build or when the particle count changed). With no pair listed, only
+    /// whether a particle left the box across a periodic side.
     pub fn needs_rebuild(&self, x: &[Vec3]) -> bool {
         if self.builds == 0 || x.len() != self.x_at_build.len() {
             return true;
+        }
+        if !self.listed.is_empty() && !self.listed.contains(&true) {
+            // No pair interacts (a membrane without fluid): the lists stay empty wherever the
+            // particles go, and a rebuild only wraps those that left the box. Rebuilding on
+            // every half-skin move would re-sort the state and every term's index maps for
+            // nothing (12 % of a stretching minimisation).
+            return x.iter().any(|p| (0..3).any(|d| self.periodic[d] && !(p[d] >= self.lo[d] && p[d] < self.hi[d])));
         }
         let trigger = 0.25 * self.skin * self.skin;
         x.par_iter()

@@ -50,6 +50,15 @@ impl State {
         State { masses, ..State::default() }
     }
 
+    /// Sets the velocities of the mobile (not frozen) particles to zero.
+    pub fn zero_mobile_velocities(&mut self) {
+        for (v, &frozen) in self.v.iter_mut().zip(&self.frozen) {
+            if !frozen {
+                *v = Vec3::zeros();
+            }
+        }
+    }
+
     pub fn push(&mut self, p: Particle) {
         self.x.push(p.x);
         self.v.push(p.v);

@@ -19,12 +19,14 @@
 //! observables ([`crate::observe`]) and writes the files.
 
 use super::model::{types, Load, Model, Protocol, Stage, FIRE_DT0, FIRST_ID};
+use super::spec::MinimizeMethod;
 use super::SceneError;
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
 use crate::engine::fire2::minimize_fire2;
-use crate::engine::minimize::{MinimizeReport, StopCriteria, StopReason};
+use crate::engine::lbfgs::minimize_lbfgs;
+use crate::engine::minimize::{MinimizeReport, MinimizeStep, StopCriteria, StopReason};
 use crate::engine::walls::{BodyForce, WallBounceBack};
 use crate::engine::{Contribution, EngineError, ForceContext, Settings, Simulation, State, Thermo};
 use crate::kernels::pipette::{Contact, Pipette};
@@ -269,7 +271,7 @@ impl NativeRun {
                         }
                     };
                     self.set_stage(stage).map_err(|e| SceneError::Run(format!("setting the load of stage {} ({}): {e}", index + 1, stage.label)))?;
-                    let minimized = minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, |it| {
+                    let progress = |it: &MinimizeStep| {
                         if it.iteration % 50 == 0 {
                             on(Event::Progress(Progress::Iteration {
                                 stage: index,
@@ -279,7 +281,11 @@ impl NativeRun {
                                 max_force: it.max_force,
                             }));
                         }
-                    })
+                    };
+                    let minimized = match spec.method {
+                        MinimizeMethod::Fire => minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, progress),
+                        MinimizeMethod::Lbfgs => minimize_lbfgs(&mut self.sim, &spec.lbfgs(), &stop, progress),
+                    }
                     .map_err(phase)?;
                     let mut snapshot = self.snapshot();
                     snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });

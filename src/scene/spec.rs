@@ -332,6 +332,40 @@ pub struct MinimizeSpec {
     /// Largest FIRE timestep, in multiples of the initial one (`min_modify tmax`).
     #[serde(default = "default_tmax")]
     pub tmax: f64,
+    /// The native engine's minimiser. The deck always runs FIRE 2.0 (LAMMPS has no L-BFGS).
+    #[serde(default)]
+    pub method: MinimizeMethod,
+    /// L-BFGS correction pairs kept (method = "lbfgs").
+    #[serde(default = "default_memory")]
+    pub memory: usize,
+}
+
+/// Which minimiser the native engine runs (docs/quasistatic.md compares them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MinimizeMethod {
+    /// FIRE 2.0, step for step as LAMMPS's `min_style fire`: `rbc check` compares the paths.
+    #[default]
+    Fire,
+    /// L-BFGS with a backtracking line search: every force must derive from an energy (no
+    /// micropipette suction); `rbc check` compares the converged end shapes with LAMMPS's FIRE.
+    Lbfgs,
+}
+
+impl MinimizeMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            MinimizeMethod::Fire => "FIRE 2.0",
+            MinimizeMethod::Lbfgs => "L-BFGS",
+        }
+    }
+}
+
+/// L-BFGS memory unless the scene says otherwise (docs/quasistatic.md).
+pub const DEFAULT_LBFGS_MEMORY: usize = 10;
+
+fn default_memory() -> usize {
+    DEFAULT_LBFGS_MEMORY
 }
 
 /// FIRE's `dmax` unless the scene says otherwise (LAMMPS's default; it never limits a step of
@@ -356,6 +390,12 @@ impl MinimizeSpec {
     /// limit of 2000 uphill restarts stays: LAMMPS 2025 no longer lets `min_modify` change it).
     pub fn fire(&self) -> crate::engine::fire2::Fire2 {
         crate::engine::fire2::Fire2 { dmax: self.dmax, tmax: self.tmax, ..crate::engine::fire2::Fire2::lammps() }
+    }
+
+    /// The L-BFGS parameters of this spec: `memory` pairs, and FIRE's `dmax` as the largest
+    /// move of a coordinate in one iteration.
+    pub fn lbfgs(&self) -> crate::engine::lbfgs::Lbfgs {
+        crate::engine::lbfgs::Lbfgs { memory: self.memory, max_step: self.dmax }
     }
 }
 

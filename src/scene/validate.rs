@@ -234,6 +234,15 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
                 if !(m.tmax.is_finite() && m.tmax >= 1.0) {
                     return err("run.minimize", format!("tmax = {} must be ≥ 1 (the largest FIRE step over the initial one)", m.tmax));
                 }
+                if m.memory == 0 || m.memory > 1000 {
+                    return err("run.minimize", format!("memory = {} must be from 1 to 1000 (L-BFGS correction pairs; 3–20 is usual)", m.memory));
+                }
+                if m.method == MinimizeMethod::Lbfgs && kind == "micropipette" {
+                    return err(
+                        "run.minimize",
+                        "method = \"lbfgs\" needs forces that derive from an energy, and the micropipette's suction does not (its line search would fail); use method = \"fire\"".into(),
+                    );
+                }
             }
         }
     }
