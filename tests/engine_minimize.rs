@@ -1,8 +1,9 @@
-//! FIRE 2.0 minimisation (and overdamped relaxation) against problems with a known minimum: harmonic springs to fixed anchors
+//! FIRE 2.0 and L-BFGS minimisation (and overdamped relaxation) against problems with a known minimum: harmonic springs to fixed anchors
 //! (the minimum of each particle is the stiffness-weighted mean of its anchors) and two DPD
 //! particles whose conservative repulsion vanishes only at separations ≥ rc.
 
 use rbc::engine::fire2::{minimize_fire2, Fire2};
+use rbc::engine::lbfgs::{minimize_lbfgs, Lbfgs};
 use rbc::engine::minimize::{relax_overdamped, MinimizeStep, Overdamped, StopCriteria, StopReason};
 use rbc::engine::{Contribution, EngineError, ForceContext, Particle, Settings, SimBox, Simulation, State};
 use rbc::kernels::dpd::{Dpd, DpdCoeffs};
@@ -204,4 +205,110 @@ fn overdamped_relaxation_follows_the_exact_euler_decay() {
     assert!(err.contains("iteration 1") && err.contains("unstable") && err.contains("reduce mobility × dt = 0.5"), "{err}");
     let (mut sim, _, _) = anchored(None);
     assert!(relax_overdamped(&mut sim, &Overdamped { mobility: -1.0, dt: 0.1 }, &stop, |_| {}).is_err());
+}
+
+const LBFGS: Lbfgs = Lbfgs { memory: 10, max_step: 0.1 };
+
+#[test]
+fn lbfgs_reaches_the_analytic_minimum_of_anchored_springs() {
+    let (mut sim, minimum, e_min) = anchored(None);
+    let frozen_before = position_of(&sim, 2);
+    let e_start = sim.tally().energy;
+    let ftol = 1e-9;
+    let stop = StopCriteria { etol: 0.0, ftol, max_iterations: 10_000 };
+    let mut steps: Vec<MinimizeStep> = Vec::new();
+    let report = minimize_lbfgs(&mut sim, &LBFGS, &stop, |s| steps.push(*s)).unwrap();
+    assert_eq!(report.reason, StopReason::ForceTolerance, "{report:?}");
+    assert_eq!(report.iterations as usize, steps.len());
+    for (id, m) in minimum.iter().enumerate() {
+        let err = (position_of(&sim, id as u32) - m).norm();
+        assert!(err <= ftol / 4.5, "particle {id} is {err} from the minimum");
+    }
+    assert!((report.energy - e_min).abs() <= 1e-12 * e_min, "{} vs {e_min}", report.energy);
+    assert_eq!(position_of(&sim, 2), frozen_before, "the frozen particle moved");
+    // Every accepted step satisfies the Armijo condition: the energy never rises.
+    let energies: Vec<f64> = std::iter::once(e_start).chain(steps.iter().map(|s| s.energy)).collect();
+    assert!(energies.windows(2).all(|w| w[1] <= w[0]), "{energies:?}");
+    let s = sim.state();
+    assert!((0..s.len()).all(|i| s.frozen[i] || s.v[i] == Vec3::zeros()));
+    assert_eq!(sim.step(), 0);
+}
+
+/// Anchored springs whose stiffnesses span three decades (the stiff-and-soft mix of a membrane's
+/// penalties against its bending and shear): L-BFGS's curvature model reaches the tolerance in
+/// far fewer iterations than FIRE's inertia, on the same problem from the same start.
+fn stiff_and_soft() -> (Simulation, Vec<(u32, Vec3, f64)>) {
+    let mut state = State::new(vec![1.0]);
+    let mut springs = Vec::new();
+    for id in 0..20u32 {
+        let k = 10f64.powf(-1.0 + 3.0 * id as f64 / 19.0);
+        let anchor = Vec3::new(1.0 + 0.4 * id as f64, 5.0, 5.0);
+        state.push(particle(id, anchor + Vec3::new(0.05, -0.03, 0.02), 0, false));
+        springs.push((id, anchor, k));
+    }
+    let off = DpdCoeffs { a: 0.0, gamma: 0.0, rc: 1.0, s: 1.0 };
+    let dpd = Dpd::new(1.0, 1, &[(0, 0, off)]).unwrap();
+    let mut sim = Simulation::new(state, SimBox::cube(10.0).unwrap(), dpd, Settings::default()).unwrap();
+    sim.add_contribution(Box::new(Anchors { springs: springs.clone(), poison_after: None, calls: 0 })).unwrap();
+    (sim, springs)
+}
+
+#[test]
+fn lbfgs_needs_a_quarter_of_fires_iterations_on_a_stiff_and_soft_system() {
+    let stop = StopCriteria { etol: 0.0, ftol: 1e-8, max_iterations: 100_000 };
+    let (mut sim, springs) = stiff_and_soft();
+    let report = minimize_lbfgs(&mut sim, &LBFGS, &stop, |_| {}).unwrap();
+    assert_eq!(report.reason, StopReason::ForceTolerance, "{report:?}");
+    for &(id, anchor, k) in &springs {
+        let err = (position_of(&sim, id) - anchor).norm();
+        assert!(err <= 1e-8 / k, "particle {id} (k = {k:.1e}) is {err} from its anchor");
+    }
+    let (mut fire_sim, _) = stiff_and_soft();
+    let fire = minimize_fire2(&mut fire_sim, &Fire2::lammps(), 0.05, &stop, |_| {}).unwrap();
+    assert_eq!(fire.reason, StopReason::ForceTolerance, "{fire:?}");
+    // 232 against 2417 when written; an L-BFGS iteration costs one evaluation unless it backtracks.
+    assert!(4 * report.iterations < fire.iterations, "L-BFGS {} iterations, FIRE {}", report.iterations, fire.iterations);
+}
+
+/// A force field that is not the gradient of the reported energy (a swirl around an axis, with
+/// no energy): no step lowers the energy, and the minimiser stops on the line search, at the
+/// start point, instead of wandering or failing.
+#[test]
+fn lbfgs_stops_on_the_line_search_when_the_forces_have_no_energy() {
+    struct Swirl;
+    impl Contribution for Swirl {
+        fn name(&self) -> &str {
+            "swirl"
+        }
+        fn add_forces(&mut self, ctx: &ForceContext, f: &mut [Vec3]) -> Result<Tally, EngineError> {
+            for (i, x) in ctx.state.x.iter().enumerate() {
+                f[i] += Vec3::new(-(x.y - 5.0), x.x - 5.0, 0.0);
+            }
+            Ok(Tally::default())
+        }
+    }
+    let mut state = State::new(vec![1.0]);
+    state.push(particle(0, Vec3::new(6.0, 5.0, 5.0), 0, false));
+    let off = DpdCoeffs { a: 0.0, gamma: 0.0, rc: 1.0, s: 1.0 };
+    let mut sim = Simulation::new(state, SimBox::cube(10.0).unwrap(), Dpd::new(1.0, 1, &[(0, 0, off)]).unwrap(), Settings::default()).unwrap();
+    sim.add_contribution(Box::new(Swirl)).unwrap();
+    let stop = StopCriteria { etol: 0.0, ftol: 1e-6, max_iterations: 100 };
+    let report = minimize_lbfgs(&mut sim, &LBFGS, &stop, |_| {}).unwrap();
+    assert_eq!((report.reason, report.iterations), (StopReason::LineSearch, 1), "{report:?}");
+    assert!((position_of(&sim, 0) - Vec3::new(6.0, 5.0, 5.0)).norm() < 1e-12, "the failed search put the particle back");
+    assert!((report.max_force - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn lbfgs_refuses_bad_parameters_and_names_the_failing_iteration() {
+    let (mut sim, _, _) = anchored(None);
+    let stop = StopCriteria { etol: 0.0, ftol: 1e-6, max_iterations: 10 };
+    for bad in [Lbfgs { memory: 0, ..LBFGS }, Lbfgs { max_step: 0.0, ..LBFGS }, Lbfgs { max_step: f64::NAN, ..LBFGS }] {
+        assert!(matches!(minimize_lbfgs(&mut sim, &bad, &stop, |_| {}), Err(EngineError::BadParameter(_))), "{bad:?}");
+    }
+    // Evaluations: one when added, one at the start, then one per trial step; the fourth is NaN.
+    let (mut sim, _, _) = anchored(Some(3));
+    let stop = StopCriteria { etol: 0.0, ftol: 0.0, max_iterations: 100 };
+    let err = minimize_lbfgs(&mut sim, &LBFGS, &stop, |_| {}).unwrap_err();
+    assert!(matches!(err, EngineError::Minimize { iteration: 2, .. }), "{err}");
 }

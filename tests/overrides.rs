@@ -12,7 +12,7 @@ fn load(name: &str, sets: &[&str]) -> Result<SourcedScene, SceneError> {
 
 #[test]
 fn overrides_change_numbers_lists_strings_and_inline_tables() {
-    let s = load("stretching", &["cell.nv=300", "experiment.forces=[0, 50, 100]", "cell.model=one-component", "cell.coupling_stiffness=", "run.minimize.ftol=1e-3"]).unwrap();
+    let s = load("stretching", &["cell.nv=300", "experiment.forces=[0, 50, 100]", "cell.model=one-component", "cell.coupling_stiffness=", "run.minimize.ftol=2e-3"]).unwrap();
     assert_eq!(s.scene.cell.nv, Some(300));
     match &s.scene.experiment {
         Experiment::Stretching { forces, .. } => assert_eq!(forces, &[0.0, 50.0, 100.0]),
@@ -21,7 +21,7 @@ fn overrides_change_numbers_lists_strings_and_inline_tables() {
     assert_eq!(s.scene.cell.model, rbc::scene::spec::CellModel::OneComponent);
     assert_eq!(s.scene.cell.coupling_stiffness, None, "an empty value removes the key");
     let m = s.scene.run.minimize.unwrap();
-    assert_eq!((m.ftol, m.maxiter, m.tmax), (1e-3, 50000, 5.0), "a key inside an inline table keeps its neighbours");
+    assert_eq!((m.ftol, m.maxiter, m.tmax), (2e-3, 50000, 5.0), "a key inside an inline table keeps its neighbours");
     // Applied in order: the later one wins.
     assert_eq!(load("stretching", &["cell.nv=300", "cell.nv=400"]).unwrap().scene.cell.nv, Some(400));
     // The same values in the file give the same scene.
@@ -40,6 +40,8 @@ fn a_refused_override_names_its_key() {
         (&["cell.nvv=300"][..], "--set cell.nvv=300"),
         (&["cell.nv.x=3"][..], "--set cell.nv.x=3: `cell.nv` is a value (integer), not a table"),
         (&["cell.nv=300", "experiment.patch_diameter=0"][..], "--set experiment.patch_diameter=0"),
+        (&["run.minimize.method=\"newton\""][..], "--set run.minimize.method=\"newton\""),
+        (&["run.minimize.memory=0"][..], "memory = 0 must be from 1 to 1000"),
     ] {
         let m = message(sets);
         assert!(m.contains(wanted), "{sets:?}: {m}");
@@ -48,6 +50,17 @@ fn a_refused_override_names_its_key() {
         let m = Override::parse(text).unwrap_err().to_string();
         assert!(m.starts_with(&format!("--set {text}")) && m.contains(wanted), "{text}: {m}");
     }
+}
+
+/// L-BFGS's line search needs forces that derive from the energy; the micropipette's suction
+/// does not, so the scene refuses the method and says why.
+#[test]
+fn lbfgs_is_refused_where_a_force_has_no_energy() {
+    let m = load("micropipette", &["run.minimize.method=\"lbfgs\""]).unwrap_err().to_string();
+    assert!(m.contains("run.minimize") && m.contains("suction does not"), "{m}");
+    let s = load("stretching", &["run.minimize.method=\"lbfgs\"", "run.minimize.memory=5"]).unwrap();
+    let m = s.scene.run.minimize.unwrap();
+    assert_eq!((m.method, m.memory), (rbc::scene::spec::MinimizeMethod::Lbfgs, 5));
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //!
 //! CI runs the scene at Nv = 300 (a few minutes; at Nv = 200 the bilayer folds at 100 pN, the
 //! 2-µm bead patch being about two edges across); the shipped Nv = 500 is the ignored test,
-//! `cargo test --profile test --features lammps --test stretching -- --ignored` (6 to 10 minutes
+//! `cargo test --profile test --features lammps --test stretching -- --ignored` (1 to 2 minutes
 //! on a loaded 2-core machine).
 
 use rbc::observe::experiment::MILLS_2004;
@@ -66,7 +66,7 @@ fn every_stage_of_the_stretching_scene_converges_at_a_reduced_resolution() {
 /// 193 pN the model's diameters (interpolated linearly between its stages) lie within two
 /// standard deviations of the cells Mills et al. measured.
 #[test]
-#[ignore = "the shipped Nv = 500: 6 to 10 minutes on a loaded 2-core machine; run with -- --ignored"]
+#[ignore = "the shipped Nv = 500: 1 to 2 minutes on the 2-core machine; run with -- --ignored"]
 fn every_stage_of_the_shipped_stretching_scene_converges_and_follows_mills_2004() {
     let (outcomes, d) = stretch(&[]);
     assert_every_stage_converged(&outcomes, 6);

@@ -140,9 +140,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             model.units.to_si(Quantity::Time, *dt),
         ),
         Protocol::QuasiStatic { stages, minimize } => eprintln!(
-            "{}: {nmembrane} membrane particles, {} stages of FIRE minimisation (ftol {}, at most {} iterations each)",
+            "{}: {nmembrane} membrane particles, {} stages of {} minimisation (ftol {}, at most {} iterations each)",
             model.scene.name,
             stages.len(),
+            minimize.method.name(),
             minimize.ftol,
             steps.unwrap_or(minimize.maxiter)
         ),

@@ -46,7 +46,8 @@ pub struct Lbfgs {
 const ARMIJO: f64 = 1e-4;
 /// Trial steps of one line search before it gives up.
 const MAX_BACKTRACKS: u32 = 30;
-/// Energy round-off allowed in the Armijo test, relative to the energy's magnitude.
+/// Energy round-off allowed in the Armijo test, relative to the energy's magnitude (none at
+/// an energy of zero, so that forces without an energy never pass it).
 const ENERGY_ROUNDOFF: f64 = 1e-13;
 /// Minimum normalisation of the energy criterion, as in LAMMPS.
 const EPS_ENERGY: f64 = 1e-8;
@@ -133,7 +134,7 @@ pub fn minimize_lbfgs(
         }
         // Backtracking line search along d from the full step.
         let previous = energy;
-        let roundoff = ENERGY_ROUNDOFF * previous.abs().max(1.0);
+        let roundoff = ENERGY_ROUNDOFF * previous.abs();
         let (mut alpha, mut moved) = (1.0, 0.0);
         let mut accepted = false;
         for _ in 0..MAX_BACKTRACKS {

@@ -28,6 +28,7 @@ use crate::model::cell::CellKind;
 use crate::model::params::Repulsion;
 use crate::model::units::{Quantity, ZERO_CELSIUS};
 use crate::scene::model::{types, FIRE_DT0, FIRST_ID, MASS};
+use crate::scene::spec::MinimizeMethod;
 use crate::scene::{CellParams, Load, Model, Protocol};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -974,8 +975,12 @@ impl<'a> Plan<'a> {
                 )
                 .unwrap();
             }
-            Protocol::QuasiStatic { stages, .. } => {
+            Protocol::QuasiStatic { stages, minimize } => {
                 w.push_str("# ---- quasi-static: one FIRE minimisation per stage, one trajectory frame after each\n");
+                if minimize.method == MinimizeMethod::Lbfgs {
+                    w.push_str("# (the scene's native engine minimises by L-BFGS, which LAMMPS lacks: FIRE 2.0 here reaches\n");
+                    w.push_str("# the same ftol, and `rbc check` compares the converged end shapes, not the paths)\n");
+                }
                 w.push_str("min_style       fire\n");
                 w.push_str("min_modify      norm max dmax ${dmax} tmax ${tmax}\n");
                 if !model.fixed.is_empty() {

@@ -178,8 +178,8 @@ impl Observer {
     pub fn comments(&self, model: &Model) -> Vec<String> {
         let head = format!("rbc run {} (native engine): {}", model.scene.name, model.scene.description);
         let what = match &self.kind {
-            Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0; FIRE iterations; residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol",
-            Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; FIRE iterations; residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol; the cytoskeleton's farthest vertex (µm) and its reach (over L); A/A0 of each network at the cap (last Rp/2 of the tongue) and the entrance (|s| <= Rp/2, r < 2Rp), empty until L > Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth)",
+            Kind::Stretching => "per stage: total force on each bead patch (pN); axial diameter = extent along x (µm); transverse diameter = largest extent across x (µm); V/V0; minimiser iterations (run.minimize.method); residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol",
+            Kind::Micropipette { .. } => "per stage: suction ΔP (Pa); aspiration length L = farthest bilayer point inside the pipette from the mouth along its axis (µm, negative: outside) and L/Rp; minimiser iterations (run.minimize.method); residual = largest force on a mobile vertex at the end (model force units); converged = 1 if it reached run.minimize.ftol; the cytoskeleton's farthest vertex (µm) and its reach (over L); A/A0 of each network at the cap (last Rp/2 of the tongue) and the entrance (|s| <= Rp/2, r < 2Rp), empty until L > Rp; profiles.csv: A/A0 of the cytoskeleton and bilayer triangles binned by centroid along the axis (µm from the mouth)",
             Kind::Fluctuations { .. } => "top_height_nm: mean height of the top-surface bilayer vertices within sample_radius of the axis, from the first sample's (nm; after run.equilibrate); height_rms_nm: RMS of each such vertex's height about its own mean, over the samples so far (nm)",
             Kind::TankTreading { .. } => "rotation_angle_rad: mean angle turned by the bilayer's material points about the cell centre in the x-z plane (from +x toward +z; negative for this shear); inclination_deg: long axis against the flow (x) in the x-z plane; axes: extents along the principal axes (µm)",
             Kind::ChannelFlow { .. } => "length_um: extent along the flow (x); elongation: length / initial length; connection forces kbs·d (pN) over the connections at or below the strength σbs; connections_over_strength: kbs·d > σbs; broken_connections: as the engine counts them",
@@ -536,8 +536,12 @@ impl Observer {
 /// 1:169, the figure of axial and transverse diameters against force, mean ± standard
 /// deviation over the cells tested), as digitised in HemoCell's validation data
 /// (github.com/UvaCsl/HemoCell, examples/stretchCell/validation/reference-bounds.dat, commit
-/// fc7497d: the upper and lower ends of each error bar and the mean). Columns: force (pN),
-/// axial mean, lower, upper, transverse mean, lower, upper (µm).
+/// fc7497d: the upper and lower ends of each error bar and the mean): the citation, as
+/// summary.json carries it beside the rows.
+pub const MILLS_2004_SOURCE: &str = "Mills et al. 2004, Mech. Chem. Biosyst. 1:169 (optical tweezers, healthy human RBCs, mean and ± SD bar ends; digitised in HemoCell's examples/stretchCell/validation/reference-bounds.dat, commit fc7497d)";
+
+/// The rows of [`MILLS_2004_SOURCE`]: force (pN), then the axial and transverse diameters' mean,
+/// lower and upper bar ends (µm).
 pub const MILLS_2004: [[f64; 7]; 12] = [
     [15.9, 9.255, 8.352, 10.097, 6.197, 5.581, 6.813],
     [19.4, 9.584, 8.701, 10.446, 6.279, 5.643, 6.915],

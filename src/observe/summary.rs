@@ -4,6 +4,7 @@
 //! stage converged), the headline numbers of the dynamic ones, and for every run the scene,
 //! engine, resolution and wall time.
 
+use super::experiment::{MILLS_2004, MILLS_2004_SOURCE};
 use super::Observer;
 use crate::model::units::Quantity;
 use crate::scene::native::StageOutcome;
@@ -45,6 +46,16 @@ fn number(v: f64) -> Value {
     } else {
         Value::Null
     }
+}
+
+/// The measurement a stretching run is compared with ([`MILLS_2004`]), so that tools reading
+/// the summary (scripts/stage-table.py) need no copy of it.
+fn mills_2004() -> Value {
+    json!({
+        "source": MILLS_2004_SOURCE,
+        "columns": ["force_pN", "axial_mean_um", "axial_lower_um", "axial_upper_um", "transverse_mean_um", "transverse_lower_um", "transverse_upper_um"],
+        "rows": MILLS_2004,
+    })
 }
 
 /// The summary of a run of `model` observed by `observer`.
@@ -102,6 +113,10 @@ pub fn summary(model: &Model, observer: &Observer, facts: &RunFacts) -> Value {
             top.insert("stages_planned".into(), json!(stages.len()));
             top.insert("converged".into(), json!(all && facts.error.is_none()));
             top.insert("stages".into(), Value::Array(rows));
+            top.insert("minimizer".into(), json!(minimize.method.name()));
+            if matches!(model.scene.experiment, Experiment::Stretching { .. }) {
+                top.insert("measurement".into(), mills_2004());
+            }
         }
         Protocol::Dynamics { .. } => {
             let headline: Map<String, Value> = observer.headline(model).into_iter().map(|(k, v)| (k.to_string(), number(v))).collect();
