@@ -61,15 +61,27 @@ pub struct Observer {
     per_um: f64,
 }
 
+/// The micropipette's per-stage observables beyond L, as observables.csv columns and
+/// summary.json fields: how far the cytoskeleton follows the bilayer in, and the cap and
+/// entrance area ratios of both networks (empty or null before a tongue longer than Rp forms).
+pub const PIPETTE_FIELDS: [&str; 6] = [
+    "cytoskeleton_length_um",
+    "cytoskeleton_reach",
+    "cap_cytoskeleton_area_ratio",
+    "cap_bilayer_area_ratio",
+    "entrance_cytoskeleton_area_ratio",
+    "entrance_bilayer_area_ratio",
+];
+
 impl Observer {
     pub fn new(model: &Model) -> Result<Observer, SceneError> {
         let nv = model.shape.nv();
         let per_um = model.per_um();
         let x0 = &model.membrane.positions[..nv];
-        let (kind, columns, profiles): (Kind, &[&str], Option<Table>) = match (&model.scene.experiment, &model.load) {
+        let (kind, columns, profiles): (Kind, Vec<&str>, Option<Table>) = match (&model.scene.experiment, &model.load) {
             (Experiment::Stretching { .. }, _) => (
                 Kind::Stretching,
-                &["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations", "residual_force_model", "converged"],
+                vec!["stage", "force_pN", "axial_diameter_um", "transverse_diameter_um", "volume_ratio", "iterations", "residual_force_model", "converged"],
                 None,
             ),
             (Experiment::Micropipette { .. }, Load::Pipette { mouth, axis, radius, .. }) => (
@@ -78,23 +90,21 @@ impl Observer {
                     mean_edge: micropipette::mean_edge(&model.membrane.positions, surface(model).1),
                     stages: Vec::new(),
                 },
-                &[
-                    "stage",
-                    "pressure_Pa",
-                    "target_volume_ratio",
-                    "aspiration_length_um",
-                    "length_over_radius",
-                    "volume_ratio",
-                    "iterations",
-                    "residual_force_model",
-                    "converged",
-                    "cytoskeleton_length_um",
-                    "cytoskeleton_reach",
-                    "cap_cytoskeleton_area_ratio",
-                    "cap_bilayer_area_ratio",
-                    "entrance_cytoskeleton_area_ratio",
-                    "entrance_bilayer_area_ratio",
-                ],
+                [
+                    &[
+                        "stage",
+                        "pressure_Pa",
+                        "target_volume_ratio",
+                        "aspiration_length_um",
+                        "length_over_radius",
+                        "volume_ratio",
+                        "iterations",
+                        "residual_force_model",
+                        "converged",
+                    ][..],
+                    &PIPETTE_FIELDS,
+                ]
+                .concat(),
                 Some(Table::new(&["stage", "pressure_Pa", "axial_position_um", "cytoskeleton_area_ratio", "bilayer_area_ratio"])),
             ),
             (Experiment::Micropipette { .. }, _) => {
@@ -110,22 +120,22 @@ impl Observer {
                 (
                     // The reference height is the first sample's, after the relaxation stage.
                     Kind::Fluctuations { top, start_height: f64::NAN, heights: Vec::new() },
-                    &["step", "time_s", "top_height_nm", "height_rms_nm", "membrane_temperature_over_kBT"],
+                    vec!["step", "time_s", "top_height_nm", "height_rms_nm", "membrane_temperature_over_kBT"],
                     None,
                 )
             }
             (Experiment::TankTreading { .. }, _) => (
                 Kind::TankTreading { rotation: RotationTracker::new(0, 2) },
-                &["step", "time_s", "rotation_angle_rad", "inclination_deg", "axis_1_um", "axis_2_um", "axis_3_um"],
+                vec!["step", "time_s", "rotation_angle_rad", "inclination_deg", "axis_1_um", "axis_2_um", "axis_3_um"],
                 None,
             ),
             (Experiment::ChannelFlow { .. }, _) => (
                 Kind::ChannelFlow { start_length: measure::extent(x0, &Vec3::x()), connections: connections(model)? },
-                &["step", "time_s", "length_um", "elongation", "max_connection_force_pN", "mean_connection_force_pN", "connections_over_strength", "broken_connections"],
+                vec!["step", "time_s", "length_um", "elongation", "max_connection_force_pN", "mean_connection_force_pN", "connections_over_strength", "broken_connections"],
                 None,
             ),
         };
-        Ok(Observer { kind, table: Table::new(columns), profiles, nv, per_um })
+        Ok(Observer { kind, table: Table::new(&columns), profiles, nv, per_um })
     }
 
     /// One row per sample (per stage when quasi-static).

@@ -4,7 +4,7 @@
 //! stage converged), the headline numbers of the dynamic ones, and for every run the scene,
 //! engine, resolution and wall time.
 
-use super::experiment::{MILLS_2004, MILLS_2004_SOURCE};
+use super::experiment::{MILLS_2004, MILLS_2004_SOURCE, PIPETTE_FIELDS};
 use super::Observer;
 use crate::model::units::Quantity;
 use crate::scene::native::StageOutcome;
@@ -14,18 +14,6 @@ use serde_json::{json, Map, Value};
 
 /// The version of the field layout; raised when a field changes meaning or goes away.
 pub const SCHEMA: u32 = 1;
-
-/// The micropipette's per-stage fields beyond L, named as their observables.csv columns: how
-/// far the cytoskeleton follows the bilayer in, and the cap and entrance area ratios of both
-/// networks (null before a tongue longer than Rp forms).
-pub const PIPETTE_FIELDS: [&str; 6] = [
-    "cytoskeleton_length_um",
-    "cytoskeleton_reach",
-    "cap_cytoskeleton_area_ratio",
-    "cap_bilayer_area_ratio",
-    "entrance_cytoskeleton_area_ratio",
-    "entrance_bilayer_area_ratio",
-];
 
 /// What `rbc run` knows about the run besides the observer's table.
 pub struct RunFacts<'a> {
