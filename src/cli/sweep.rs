@@ -1,4 +1,4 @@
-//! `rbc sweep SCENE`: speed against error (experiments.md, "Speed against error"). The scene
+//! `rbc sweep SCENE`: speed against error (docs/sweep.md). The scene
 //! runs on the native engine at every pair of a list of resolutions Nv and of timesteps Δt
 //! (for a quasi-static scene, of minimisation tolerances ftol), every run over the same
 //! simulated physical time; each run's main observable is measured, with a block-average error

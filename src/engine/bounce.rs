@@ -5,8 +5,10 @@
 //! moving triangle is bounced back off the earliest triangle it hits, with its velocity relative
 //! to the triangle reversed, and the triangle's corners take the reaction (the rule, its
 //! conservation properties and the crossing test are [`crate::kernels::bounce`]'s). Here the
-//! candidates come from a grid of the triangles' swept bounding boxes ([`SweptSurface`]), and
-//! [`bounce_particles`] is the loop that `fix rbc/bounce` runs too ([`crate::lammps::fix_bounce`]).
+//! candidates come from a grid of the triangles' swept bounding boxes ([`SweptSurface`]).
+//! `fix rbc/bounce` ([`crate::lammps::fix_bounce`]) has its own loop over each rank's instances
+//! of the triangles, surface by surface in the same order; both resolve each particle with
+//! [`crate::kernels::bounce::bounce_off_surface`].
 //!
 //! Reactions are velocity changes of the membrane vertices in the same post-drift call,
 //! `Δv_k = −Σ w_k J / m_k` summed over the step's bounces: every bounce of a step is computed
@@ -145,7 +147,8 @@ impl<'a> SweptSurface<'a> {
 /// `old`/`new` the surfaces' vertex positions, `vertex_inverse_masses` their inverse masses (0:
 /// held). Adds the reaction impulses `−w_k J` into `reactions` (one per vertex) without
 /// applying them, so that every bounce sees the vertices' motion over the drift. Returns the
-/// number of bounces. The one loop of the engine and of `fix rbc/bounce`.
+/// number of bounces. The engine's loop (`fix rbc/bounce` runs the same rule per rank, see the
+/// module's head).
 #[allow(clippy::too_many_arguments)]
 pub fn bounce_particles(
     surfaces: &[CellSurface],

@@ -1,5 +1,5 @@
 //! A constant force on a patch of vertices: the bead of an optical-tweezers stretching
-//! experiment (experiments.md §5), glued to the membrane over a contact about 2 µm across.
+//! experiment (docs/scenes.md, stretching), glued to the membrane over a contact about 2 µm across.
 //!
 //! The total force `F` is shared equally, `F/n` on each of the patch's `n` vertices, with the
 //! energy `-F·x/n` per vertex (the potential of a constant force), so that a minimiser sees

@@ -1,6 +1,6 @@
 //! The micropipette of the aspiration scene: a rigid glass tube with a rounded mouth, its hard
 //! frictionless contact on the bilayer, and the suction load on the aspirated bilayer
-//! (experiments.md §1, the paper's "Micropipette Aspiration Simulation Setup").
+//! (docs/kernels/pipette.md, the paper's "Micropipette Aspiration Simulation Setup").
 //!
 //! **Geometry.** The pipette has a mouth centre `m`, a unit axis `a` pointing from the mouth
 //! into the pipette and an inner radius `Rp`. A point's axial coordinate is `s = (x - m)·a`

@@ -2,7 +2,7 @@
 //! as a message that names atom ids and the step, for the C++ class to pass to `error->one`.
 //!
 //! Each style has one `extern "C"` compute function that takes LAMMPS's whole arrays once per
-//! compute (architecture.md: a per-element FFI call costs more than a spring's arithmetic). The
+//! compute (a per-element FFI call would cost more than a spring's arithmetic). The
 //! `#[repr(C)]` structs are mirrored field by field in `lammps-plugin/rbc_kernels.h`.
 
 use crate::geom::Vec3;

@@ -20,7 +20,7 @@
 use super::{hull::sphere_hull, Mesh, MeshError};
 use crate::geom::Vec3;
 
-/// Evans–Fung shape parameters of a healthy cell (model.md §1).
+/// Evans–Fung shape parameters of a healthy cell (docs/model.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvansFung {
     /// Diameter D0 (µm).

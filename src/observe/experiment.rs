@@ -1,4 +1,4 @@
-//! What each experiment reports (shared/design/experiments.md), from the membrane snapshots
+//! What each experiment reports (docs/run.md lists the columns), from the membrane snapshots
 //! of a run, in physical units:
 //!
 //! - stretching: axial (along the force, x) and transverse (largest extent across it)

@@ -1,4 +1,4 @@
-//! The micropipette's per-stage observables (experiments.md §1, after Discher et al. 1994's
+//! The micropipette's per-stage observables (docs/micropipette.md, after Discher et al. 1994's
 //! fluorescence measurement): the aspiration length `L` of the bilayer and how far the
 //! cytoskeleton followed it, and the area ratios `A/A0` of both networks at the cap and the
 //! entrance of the aspirated tongue. Pure functions of a snapshot; lengths in whatever unit

@@ -2,7 +2,7 @@
 //! physical units (each column names its unit), and the files they go to.
 //!
 //! - [`measure`]: geometry of a snapshot (extents, axes, binned area ratios, rotation).
-//! - [`experiment`]: what each experiment reports (experiments.md), one [`Observer`] per run.
+//! - [`experiment`]: what each experiment reports (docs/run.md), one [`Observer`] per run.
 //! - [`fluctuations`]: the fluctuations' RMS against the averaging window and height distribution.
 //! - [`thermo`]: the generic columns (temperature, energies by term, area and volume, leaks).
 //! - [`plot`]: PNG line charts (plotters, with the font in `assets/`).

@@ -9,7 +9,7 @@ pub const MIN_DISC_VERTICES: usize = 3;
 
 /// Membrane ids whose mesh vertex is among those of the experiment's held set. The adhering
 /// cell (fluctuations) is held in both networks; the channel-flow attachment holds the bilayer
-/// only (experiments.md §4: the substrate binds the bilayer, and the dragged cytoskeleton
+/// only (docs/scenes.md, dynamic scenes: the substrate binds the bilayer, and the dragged cytoskeleton
 /// pulls away from it through the breakable connections).
 /// An attachment that does not fit the cell's contact with the wall is an error naming its field.
 pub fn held_vertices(

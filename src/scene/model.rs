@@ -1,5 +1,5 @@
 //! A validated scene turned into model units: the one description that both the LAMMPS deck
-//! writer and the native engine read (architecture.md, "scenes are data").
+//! writer and the native engine read (scenes are data: one description, two back ends).
 //!
 //! [`Model::build`] derives everything a run needs and nothing the experiment does not: the
 //! membrane terms of Table S1 (a term the paper calls "independent" is not in [`Model::terms`]
@@ -616,7 +616,7 @@ fn load_and_protocol(
     })
 }
 
-/// The hypotonic swelling of the micropipette scene (experiments.md §1: the cell is inflated
+/// The hypotonic swelling of the micropipette scene (docs/scenes.md, micropipette: the cell is inflated
 /// from the biconcave shape, V0 raised gradually): one FIRE 2.0 minimisation of the membrane alone
 /// (no fluid, no pipette) per stage, its target volume raised in equal steps to
 /// `swelling` V0, with the scene's stopping criteria. The reference geometry stays the
