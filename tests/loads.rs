@@ -19,6 +19,11 @@ use std::f64::consts::PI;
 
 const RP: f64 = 1.2;
 const RIM: f64 = 0.5;
+/// The seal band's half-width (rim/5, `Pipette::seal_half_width`).
+const SEAL: f64 = 0.2 * RIM;
+/// The test tongue's radius: where the scenes' contact holds a tongue (the contact range,
+/// 0.4 rim, inside the bore), in the suction's full-weight region r ≤ Rp − SEAL.
+const TUBE: f64 = RP - 2.0 * SEAL;
 const DELTA: f64 = 0.2;
 const K: f64 = 400.0;
 /// The engine tests place everything around the centre of a box of edge 2 CENTRE.
@@ -113,9 +118,9 @@ fn a_vertex_through_the_glass_is_an_error() {
     assert!(Contact::new(K, RP, &p).is_err() && Contact::new(-1.0, DELTA, &p).is_err());
 }
 
-/// An open tongue along the pipette axis: a tube of radius `RP` from s = -2 (outside) to
-/// `L - RP` (rings at multiples of `h`, s = 0 among them), closed by a hemispherical cap of
-/// radius `RP` to the pole at s = L; `n` vertices per ring, outward triangles.
+/// An open tongue along the pipette axis: a tube of radius `TUBE` from s = -2 (outside) to
+/// `L - RP` (rings at multiples of `h`, s = 0 among them), closed by a cap of radius `TUBE`
+/// and height `RP` to the pole at s = L; `n` vertices per ring, outward triangles.
 fn tongue(p: &Pipette, n: usize, length: f64, h: f64) -> (Vec<Vec3>, Vec<[u32; 3]>, usize) {
     let (m, a) = (p.mouth(), p.axis());
     let e1 = a.cross(&Vec3::new(0.3, 0.5, 0.8)).normalize();
@@ -130,13 +135,13 @@ fn tongue(p: &Pipette, n: usize, length: f64, h: f64) -> (Vec<Vec3>, Vec<[u32; 3
     let below = (2.0 / h).round() as i64;
     let mut rings = 0;
     for k in -below..=bands as i64 {
-        x.extend(ring(k as f64 * h, RP));
+        x.extend(ring(k as f64 * h, TUBE));
         rings += 1;
     }
     let tube_rings = rings;
     for k in 1..8 {
         let t = PI / 2.0 * k as f64 / 8.0;
-        x.extend(ring(length - RP + RP * t.sin(), RP * t.cos()));
+        x.extend(ring(length - RP + RP * t.sin(), TUBE * t.cos()));
         rings += 1;
     }
     x.push(m + a * length);
@@ -181,7 +186,7 @@ fn suction_totals_on_a_tongue_are_analytic() {
     let t = pipette::accumulate_suction(&p, dp0, length, &tri, &x, &mut f).unwrap();
     assert_eq!(t.energy, 0.0, "the suction has no energy");
     let total: Vec3 = f.iter().sum();
-    let polygon = 0.5 * n as f64 * RP * RP * (2.0 * PI / n as f64).sin();
+    let polygon = 0.5 * n as f64 * TUBE * TUBE * (2.0 * PI / n as f64).sin();
     let axial = total.dot(&p.axis());
     assert!((axial - dp0 * polygon).abs() <= 1e-12 * dp0 * polygon, "axial total {axial} vs ΔP0 × base area {}", dp0 * polygon);
     assert!((total - p.axis() * axial).norm() <= 1e-12 * axial, "radial total {}", (total - p.axis() * axial).norm());
@@ -194,17 +199,17 @@ fn suction_totals_on_a_tongue_are_analytic() {
         pipette::accumulate_suction(&p, dp0, length, std::slice::from_ref(tr), &x, &mut ft).unwrap();
         pressed += ft.iter().map(|v| v.norm()).sum::<f64>();
     }
-    let perimeter = 2.0 * n as f64 * RP * (PI / n as f64).sin();
+    let perimeter = 2.0 * n as f64 * TUBE * (PI / n as f64).sin();
     let want = dp0 * perimeter * (length - front - RP) / 2.0;
     assert!((pressed - want).abs() <= 1e-12 * want, "tube load {pressed} vs ΔP0 · perimeter · (L − s_f − Rp)/2 = {want}");
 }
 
 /// A cap that has not reached the mouth plane (L < 0, so ℓ = L + Rp + rim ≤ Rp): uniform ΔP0
-/// on the triangles whose centroids are inside the opening's cylinder (r < Rp) and behind the
-/// suction front; on an unstructured sphere of radius 3 facing the mouth the total is ΔP0
-/// times the vector area of the boundary loop of those triangles, ½ Σ x_i × x_j over their
-/// unpaired edges, and near π Rp² (the sphere crosses the cylinder r = Rp at s ≈ −0.85, well
-/// behind the front at −1.7, so the loaded part is the whole cap over the opening).
+/// on the triangles whose centroids are inside the opening's cylinder and behind the suction
+/// front, weighed down to zero across the seal band at r = Rp; on an unstructured sphere of
+/// radius 3 facing the mouth the total is near ΔP0 π Rp² (the sphere crosses the cylinder
+/// r = Rp at s ≈ −0.85, well behind the front at −1.7, so the loaded part is the whole cap over
+/// the opening).
 #[test]
 fn a_cap_facing_the_mouth_feels_the_uniform_pressure() {
     let p = Pipette::new(Vec3::new(0.0, 0.0, 3.6), Vec3::z(), RP, RIM).unwrap();
@@ -217,14 +222,23 @@ fn a_cap_facing_the_mouth_feels_the_uniform_pressure() {
     pipette::accumulate_suction(&p, dp0, length, &tri, &x, &mut f).unwrap();
     let total: Vec3 = f.iter().sum();
 
-    let loaded = |c: &Vec3| {
-        let d = c - p.mouth();
-        d.xy().norm() < RP && d.z > -(RP + RIM)
+    // The triangles with centroids inside radius `edge` (and behind the front) have a vector
+    // area equal to their boundary loop's, ½ Σ x_i × x_j over its unpaired edges (Stokes). The
+    // seal band weighs the triangles between Rp − h and Rp + h by less than one, so the total
+    // lies between the loop areas of the fully loaded set (r < Rp − h) and of every loaded
+    // triangle (r < Rp + h).
+    let loop_area = |edge: f64| -> Vec3 {
+        let loaded = |c: &Vec3| {
+            let d = c - p.mouth();
+            d.xy().norm() < edge && d.z > -(RP + RIM)
+        };
+        let inside: Vec<&[u32; 3]> = tri.iter().filter(|t| loaded(&((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0))).collect();
+        let edges: std::collections::HashSet<(u32, u32)> = inside.iter().flat_map(|t| (0..3).map(|k| (t[k], t[(k + 1) % 3]))).collect();
+        edges.iter().filter(|(i, j)| !edges.contains(&(*j, *i))).map(|&(i, j)| x[i as usize].cross(&x[j as usize]) * 0.5).sum()
     };
-    let inside: Vec<&[u32; 3]> = tri.iter().filter(|t| loaded(&((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0))).collect();
-    let edges: std::collections::HashSet<(u32, u32)> = inside.iter().flat_map(|t| (0..3).map(|k| (t[k], t[(k + 1) % 3]))).collect();
-    let loop_area: Vec3 = edges.iter().filter(|(i, j)| !edges.contains(&(*j, *i))).map(|&(i, j)| x[i as usize].cross(&x[j as usize]) * 0.5).sum();
-    assert!((total - loop_area * dp0).norm() <= 1e-12 * total.norm(), "{total} vs ΔP0 × boundary vector area {}", loop_area * dp0);
+    let (full, any) = (loop_area(RP - SEAL).z * dp0, loop_area(RP + SEAL).z * dp0);
+    assert!(full < total.z && total.z < any, "{} not between ΔP0 × the loop areas {full} and {any}", total.z);
+    assert!(total.xy().norm() <= 1e-3 * total.z, "the sphere's cap is symmetric about the axis: {total}");
     let circle = PI * RP * RP;
     assert!(total.z > 0.0 && (total.z / (dp0 * circle) - 1.0).abs() < 0.05, "{} vs ΔP0 π Rp² = {}", total.z, dp0 * circle);
 }
@@ -242,8 +256,13 @@ fn suction_profile_is_the_papers() {
     assert!((at(-1.2, r) - dp0 * 0.5 / 2.5).abs() < 1e-15);
     assert_eq!(at(length - RP, r), dp0, "the cap");
     assert_eq!(at(length, r), dp0);
-    assert_eq!(at(0.5, RP), 0.0, "outside the opening's cylinder");
+    // Across the seal band r = Rp ± h the pressure falls smoothly (a smoothstep) to zero.
+    assert_eq!(at(0.5, RP - SEAL), at(0.5, 0.0), "full inside the band");
+    assert!((at(0.5, RP) - 0.5 * at(0.5, 0.0)).abs() < 1e-12, "half at the bore radius");
+    assert_eq!(at(0.5, RP + SEAL), 0.0, "outside the band");
     assert_eq!(at(0.5, RP + 1.0), 0.0);
+    let band: Vec<f64> = (0..=100).map(|k| at(0.5, RP - SEAL + 2.0 * SEAL * k as f64 / 100.0)).collect();
+    assert!(band.windows(2).all(|w| w[1] <= w[0] && w[0] - w[1] < 0.02 * at(0.5, 0.0)), "monotonic and continuous: {band:?}");
     // A cap short of the length Rp + rim is all cap, wherever it is behind the front.
     assert_eq!(pipette::suction_pressure(&p, dp0, -RIM - 0.1, -1.5, r), dp0, "a short cap is uniform");
     // Continuous as ℓ passes Rp: just past it, every loaded point still sees ~ΔP0.

@@ -22,7 +22,8 @@
 //!
 //! **Suction.** The pipette holds a pressure `ΔP0` below the outside. It acts on the membrane
 //! that spans the opening, whether that is already past the mouth plane or still in front of
-//! it: on each bilayer triangle whose centroid lies inside the opening's cylinder (`r_c < Rp`)
+//! it: on each bilayer triangle whose centroid lies inside the opening's cylinder (`r_c < Rp`,
+//! with the seal band below)
 //! and behind the *suction front* `s_f = −(Rp + rim)` (`s_c > s_f`), as the force
 //! `ΔP(s_c) A/3` on each vertex, with `A = (b - a) × (c - a) / 2` the outward area vector: it
 //! pulls the membrane into the pipette (and presses the aspirated tongue against the wall).
@@ -40,10 +41,19 @@
 //! and the cap taken as the last `Rp` of it (a hemispherical cap of the tube's radius):
 //!
 //! ```text
-//! ΔP(s, r) = 0                                  r ≥ Rp or s ≤ s_f
-//!          = ΔP0 · min(1, (s − s_f) / (ℓ − Rp))  otherwise, ℓ > Rp
-//!          = ΔP0                                 otherwise, ℓ ≤ Rp   (the whole loaded part is cap)
+//! ΔP(s, r) = 0                                       r ≥ Rp + h or s ≤ s_f
+//!          = w(r) ΔP0 · min(1, (s − s_f) / (ℓ − Rp))  otherwise, ℓ > Rp
+//!          = w(r) ΔP0                                 otherwise, ℓ ≤ Rp   (the whole loaded part is cap)
+//! w(r) = 1 − t²(3 − 2t),  t = clamp((r − Rp + h) / 2h, 0, 1),  h = rim/5
 //! ```
+//!
+//! The seal band `Rp ± h` is where the membrane meets the rounded mouth: the pressure falls
+//! from the bore's value to the outside's across it instead of at a sharp radius, so a
+//! triangle whose centroid crosses `r = Rp` takes its load on gradually and the forces are
+//! continuous in the positions (with a sharp cut a vertex at the mouth feels ΔP A/3 appear
+//! and vanish as it moves by round-off, and no minimiser can settle it). The band is
+//! symmetric about `Rp`, so the opening's effective area stays π Rp², and `h` is half the
+//! scenes' contact range, so a tongue held by the contact feels the full suction.
 //!
 //! The linear part starts where the load starts, so the profile is continuous in `L` (as `ℓ`
 //! grows through `Rp` every loaded point still sees `ΔP0`); at the mouth plane of a long
@@ -62,6 +72,12 @@ use super::{gather, scatter, KernelError, Tally};
 use crate::geom::Vec3;
 
 const TERM: &str = "pipette";
+
+/// The seal band's half-width over the mouth's rounding radius: rim/5, half the scenes' contact
+/// range (0.4 rim), so the tongue, held at least the contact range inside the bore, always
+/// feels the full suction, and the opening's effective area stays π Rp² (the band is
+/// symmetric about Rp).
+const SEAL_HALF_WIDTH_PER_RIM: f64 = 0.2;
 
 /// The rigid pipette (model units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,6 +146,23 @@ impl Pipette {
     #[inline]
     pub fn suction_front(&self) -> f64 {
         -(self.radius + self.rim)
+    }
+
+    /// Half-width of the seal band `h = rim / 5` over which the suction falls from its bore
+    /// value to zero, centred on `r = Rp` (see the module docs).
+    #[inline]
+    pub fn seal_half_width(&self) -> f64 {
+        SEAL_HALF_WIDTH_PER_RIM * self.rim
+    }
+
+    /// The suction's radial weight: 1 for `r ≤ Rp − h`, 0 for `r ≥ Rp + h`, a smoothstep
+    /// between, so that a triangle whose centroid crosses the bore radius takes its load on
+    /// gradually and the minimiser meets continuous forces.
+    #[inline]
+    pub fn seal_weight(&self, r: f64) -> f64 {
+        let h = self.seal_half_width();
+        let t = ((r - (self.radius - h)) / (2.0 * h)).clamp(0.0, 1.0);
+        1.0 - t * t * (3.0 - 2.0 * t)
     }
 
     /// Radial distance `r = |(x - m) - s a|` from the axis.
@@ -249,19 +282,20 @@ pub fn accumulate_contact(pipette: &Pipette, c: &Contact, vertices: &[u32], x: &
 }
 
 /// The suction pressure difference `ΔP(s, r)` at axial position `s` and radial distance `r`
-/// for aspiration length `L` (see the module docs): zero outside the opening (`r ≥ Rp`) and in
+/// for aspiration length `L` (see the module docs): zero outside the seal band (`r ≥ Rp + h`) and in
 /// front of the rounded mouth (`s ≤ −rim`).
 #[inline]
 pub fn suction_pressure(pipette: &Pipette, dp0: f64, length: f64, s: f64, r: f64) -> f64 {
     let front = pipette.suction_front();
-    if !(r < pipette.radius && s > front) {
+    let seal = pipette.seal_weight(r);
+    if !(seal > 0.0 && s > front) {
         return 0.0;
     }
     let tube = length - front - pipette.radius;
     if tube > 0.0 {
-        dp0 * ((s - front) / tube).min(1.0)
+        seal * dp0 * ((s - front) / tube).min(1.0)
     } else {
-        dp0
+        seal * dp0
     }
 }
 
