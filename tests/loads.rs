@@ -107,10 +107,26 @@ fn a_vertex_through_the_glass_is_an_error() {
     let x = [Vec3::new(3.0, 0.0, 0.0), Vec3::new(2.0, 0.0, RP + 0.8 * RIM), Vec3::new(-5.0, 0.0, 0.0)];
     let mut f = vec![Vec3::zeros(); 3];
     let err = pipette::accumulate_contact(&p, &c, &[0, 1, 2], &x, &mut f).unwrap_err();
-    assert!(matches!(&err, KernelError::InvalidInput { message, .. } if message.contains("vertex 1") && message.contains("went through")), "{err}");
+    assert!(matches!(err, KernelError::ThroughWall { vertex: 1, .. }) && err.to_string().contains("went through"), "{err}");
     let t = pipette::accumulate_contact(&p, &c, &[0, 2], &x, &mut f).unwrap();
     assert_eq!((t.energy, f[0], f[2]), (0.0, Vec3::zeros(), Vec3::zeros()));
     assert!(Contact::new(K, RP, &p).is_err() && Contact::new(-1.0, DELTA, &p).is_err());
+}
+
+/// In the engine the same fault names the vertex by its atom id (engine id = offset + index,
+/// 1-based as in the deck and the trajectory), as every other membrane term does; it named
+/// the kernel's 0-based index.
+#[test]
+fn the_engine_names_a_vertex_through_the_glass_by_its_atom_id() {
+    let p = Pipette::new(Vec3::repeat(CENTRE), Vec3::x(), RP, RIM).unwrap();
+    let c = Contact::new(K, DELTA, &p).unwrap();
+    let x = [Vec3::new(3.0, 0.0, 0.0), Vec3::new(2.0, 0.0, RP + 0.8 * RIM), Vec3::new(-5.0, 0.0, 0.0)];
+    let mut sim = simulation(&x, 1);
+    let load = PipetteLoad::new(p, c, 0.0, vec![0, 1, 2], vec![], 1).unwrap();
+    let err = sim.add_contribution(Box::new(load)).and_then(|_| sim.setup()).unwrap_err();
+    assert!(matches!(err, EngineError::Membrane { source: KernelError::ThroughWall { vertex: 2, .. }, .. }), "{err}");
+    let text = err.to_string();
+    assert!(text.contains("vertex 2 is") && text.contains("atoms by their ids"), "{text}");
 }
 
 /// An open tongue along the pipette axis: a tube of radius `RP` from s = -2 (outside) to

@@ -84,6 +84,13 @@ pub enum KernelError {
     InvertedTriangle { term: &'static str, triangle: usize, vertices: [usize; 3], dihedral: usize, angle_deg: f64 },
     #[error("{term}: element {element} has a non-finite position or velocity")]
     NonFinite { term: &'static str, element: usize },
+    #[error("{term}: vertex {vertex} has a non-finite position")]
+    NonFiniteVertex { term: &'static str, vertex: usize },
+    #[error(
+        "{term}: vertex {vertex} is {depth:.4} deep in the glass at axial position {axial:.4}, more than \
+         halfway through the wall: it went through it. Raise the contact stiffness or lower the load step."
+    )]
+    ThroughWall { term: &'static str, vertex: usize, depth: f64, axial: f64 },
     #[error("{term}: pair {pair} ({i}-{j}) has zero separation; the direction of its force is undefined")]
     ZeroSeparation { term: &'static str, pair: usize, i: usize, j: usize },
     #[error("{term}: {problem}")]
@@ -120,6 +127,8 @@ impl KernelError {
                 | DegenerateTriangle { .. }
                 | InvertedTriangle { .. }
                 | ZeroSeparation { .. }
+                | NonFiniteVertex { .. }
+                | ThroughWall { .. }
                 | CouplingDegenerateTriangle { .. }
                 | CouplingSearchNotConverged { .. }
         )
@@ -136,6 +145,8 @@ impl KernelError {
             DegenerateTriangle { term, triangle, vertices, area, area0 } => DegenerateTriangle { term, triangle, vertices: vertices.map(o), area, area0 },
             InvertedTriangle { term, triangle, vertices, dihedral, angle_deg } => InvertedTriangle { term, triangle, vertices: vertices.map(o), dihedral, angle_deg },
             ZeroSeparation { term, pair, i, j } => ZeroSeparation { term, pair, i: o(i), j: o(j) },
+            NonFiniteVertex { term, vertex } => NonFiniteVertex { term, vertex: o(vertex) },
+            ThroughWall { term, vertex, depth, axial } => ThroughWall { term, vertex: o(vertex), depth, axial },
             CouplingDegenerateTriangle { connection, triangle, vertices, area } => CouplingDegenerateTriangle { connection, triangle, vertices: vertices.map(o), area },
             CouplingSearchNotConverged { connection, cytoskeleton, centre, distance, recentres } => {
                 CouplingSearchNotConverged { connection, cytoskeleton: o(cytoskeleton), centre: o(centre), distance, recentres }

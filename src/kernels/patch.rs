@@ -50,7 +50,7 @@ pub fn accumulate(p: &PatchForce, vertices: &[u32], x: &[Vec3], f: &mut [Vec3]) 
     for &v in vertices {
         let xv = x[v as usize];
         if !xv.iter().all(|c| c.is_finite()) {
-            return Err(KernelError::NonFinite { term: TERM, element: v as usize });
+            return Err(KernelError::NonFiniteVertex { term: TERM, vertex: v as usize });
         }
         let (e, fv) = patch_vertex(p, vertices.len(), &xv);
         f[v as usize] += fv;

@@ -211,17 +211,13 @@ pub fn contact(pipette: &Pipette, c: &Contact, x: &Vec3) -> Result<(f64, Vec3), 
     Ok((0.5 * c.k * overlap * overlap, g * (c.k * overlap / q)))
 }
 
+/// The kernel error of a contact fault; it names the vertex by its index, which the engine
+/// turns into the atom id ([`KernelError::with_particle_offset`]) as for the other terms.
 fn contact_error(vertex: u32, fault: ContactFault) -> KernelError {
+    let vertex = vertex as usize;
     match fault {
-        ContactFault::NonFinite => KernelError::NonFinite { term: TERM, element: vertex as usize },
-        ContactFault::ThroughWall { axial, distance } => KernelError::InvalidInput {
-            term: TERM,
-            message: format!(
-                "vertex {vertex} is {:.4} deep in the glass at axial position {axial:.4}, more than halfway \
-                 through the wall: it went through it. Raise the contact stiffness or lower the load step.",
-                -distance
-            ),
-        },
+        ContactFault::NonFinite => KernelError::NonFiniteVertex { term: TERM, vertex },
+        ContactFault::ThroughWall { axial, distance } => KernelError::ThroughWall { term: TERM, vertex, depth: -distance, axial },
     }
 }
 
