@@ -176,6 +176,31 @@ fn a_scene_refuses_an_inward_mesh_as_rbc_mesh_does() {
     assert!(mesh.contains("oriented inward") && mesh.contains("--flip-inward"), "{mesh}");
 }
 
+/// The fold limit is the scene's `cell.fold_limit_deg` (it was a fixed 120°): a valid
+/// tetrahedron, whose faces meet at up to 125°, stops with an error naming the field at the
+/// default and runs with a larger limit; a limit outside (0, 180] is refused naming it.
+#[test]
+fn the_fold_limit_is_a_scene_field_that_admits_a_valid_coarse_mesh() {
+    let dir = scratch("fold_limit");
+    let path = dir.join("tet.off");
+    std::fs::write(&path, "OFF\n4 4 0\n0 0 0\n3 0 0\n0 3 0\n0 0 3\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n").unwrap();
+    let scene = |limit: &str| edited("stretching", &[("nv = 500", &format!("mesh = {:?}{limit}", path.to_str().unwrap()))]);
+    let simulation = |text: &str| {
+        let model = Model::build(&SourcedScene::parse(text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+        native::simulation(&model, 1).map(|_| ()).map_err(|e| e.to_string())
+    };
+    let e = simulation(&scene("")).unwrap_err();
+    assert!(e.contains("beyond the fold limit of 120.0°") && e.contains("cell.fold_limit_deg = 120"), "{e}");
+    simulation(&scene("\nfold_limit_deg = 150")).unwrap_or_else(|e| panic!("a valid tetrahedron with a 150° limit: {e}"));
+    let model = Model::build(&SourcedScene::parse(&scene("\nfold_limit_deg = 150"), "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let deck = rbc::lammps::deck::Deck::build(&model, &rbc::lammps::deck::DeckOptions::default()).unwrap();
+    assert!(deck.input.contains("dihedral_style  rbc/bending fold_limit ${fold_limit}") && deck.input.contains("variable        fold_limit    index 150 "), "the deck passes the limit to the plugin");
+    for bad in ["0", "200", "nan"] {
+        let e = build_error(&scene(&format!("\nfold_limit_deg = {bad}")));
+        assert!(e.contains("cell.fold_limit_deg") && e.contains("(0, 180]"), "{bad}: {e}");
+    }
+}
+
 // ---- 5. Errors that name the right thing ----------------------------------------------------
 
 #[test]

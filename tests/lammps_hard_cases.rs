@@ -7,7 +7,7 @@
 mod lammps_common;
 
 use lammps_common::{plugin_path, scratch};
-use rbc::lammps::check::run_deck;
+use rbc::lammps::check::{compare_terms, run_deck};
 use rbc::lammps::deck::{Deck, DeckOptions};
 use rbc::lammps::driver::check_plugin;
 use rbc::scene::{Model, SourcedScene, BUILTIN};
@@ -53,4 +53,23 @@ fn a_plugin_from_other_sources_is_refused_naming_both_builds() {
     std::fs::write(&other, bytes).unwrap();
     let err = check_plugin(&other).unwrap_err().to_string();
     assert!(err.contains("built from other sources") && err.contains(rbc::BUILD_ID) && err.contains("plugin 0.1.0-"), "{err}");
+}
+
+/// `rbc check` of a coarse Nv = 12 cell: in its randomly deformed bending case neighbouring
+/// normals are about 127° apart, which the plugin refused at the fixed 120° limit. The refusal
+/// now names the scene field; with `cell.fold_limit_deg = 150` the plugin gets that limit
+/// through the deck and both engines agree on every term.
+#[test]
+fn a_coarse_cell_passes_the_term_check_with_a_larger_fold_limit() {
+    let model = |extra: &str| {
+        let text = BUILTIN.iter().find(|(n, _)| *n == "stretching").unwrap().1.replacen("nv = 500", &format!("nv = 12{extra}"), 1);
+        Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap()
+    };
+    let err = format!("{:#}", compare_terms(&model(""), &plugin_path()).err().expect("the 120° limit refuses the deformed Nv = 12 cell"));
+    assert!(err.contains("beyond the fold limit of 120") && err.contains("cell.fold_limit_deg"), "{err}");
+    let reports = compare_terms(&model("\nfold_limit_deg = 150"), &plugin_path()).unwrap_or_else(|e| panic!("{e:#}"));
+    assert!(reports.iter().any(|r| r.term == "bending"));
+    for r in &reports {
+        assert!(r.max_rel_force_error < 1e-10, "{}: {:e}", r.term, r.max_rel_force_error);
+    }
 }

@@ -51,6 +51,9 @@ pub struct MembraneTerms {
     pub coupling_reaction: Reaction,
     /// Membrane viscosity on the edges of every network.
     pub viscosity: bool,
+    /// The bending term's fold limit (radians, `(0, π]`): adjacent bilayer normals further
+    /// apart stop the run as a fold ([`bending::Bending::new`]).
+    pub fold_limit: f64,
 }
 
 impl Default for MembraneTerms {
@@ -68,6 +71,7 @@ impl Default for MembraneTerms {
             coupling_breaking: true,
             coupling_reaction: Reaction::Exact,
             viscosity: true,
+            fold_limit: bending::Bending::DEFAULT_FOLD_LIMIT,
         }
     }
 }
@@ -88,6 +92,7 @@ impl MembraneTerms {
             coupling_breaking: false,
             coupling_reaction: Reaction::Exact,
             viscosity: false,
+            fold_limit: bending::Bending::DEFAULT_FOLD_LIMIT,
         }
     }
 }
@@ -264,7 +269,7 @@ impl MembraneForces {
         let mut coupling = None;
         let surface = |network: &Network, kb: f64, kl: f64, ka: Option<f64>, kv: f64| -> Result<SurfaceSet, EngineError> {
             Ok(SurfaceSet {
-                bending: bending::Bending::new(kb, 0.0, bending::Bending::DEFAULT_FOLD_LIMIT).map_err(setup_error)?,
+                bending: bending::Bending::new(kb, 0.0, terms.fold_limit).map_err(setup_error)?,
                 dihedrals: network.dihedrals.clone(),
                 faces: dihedral_faces(network)?,
                 local: area::LocalArea::new(kl).map_err(setup_error)?,

@@ -87,7 +87,7 @@ pub struct MinimizeStep {
 /// Energy and largest mobile force at the current positions, checked finite.
 pub(super) fn evaluate(sim: &mut Simulation, iteration: u64) -> Result<(f64, f64), EngineError> {
     let fail = |problem: String| EngineError::Minimize { iteration, problem };
-    let energy = sim.evaluate_forces().map_err(|e| fail(e.to_string()))?.energy;
+    let energy = sim.evaluate_forces().map_err(|e| EngineError::MinimizeForces { iteration, source: Box::new(e) })?.energy;
     if !energy.is_finite() {
         return Err(fail(format!("the energy is {energy}")));
     }

@@ -62,6 +62,10 @@ pub enum EngineError {
     Membrane { term: String, step: u64, source: KernelError },
     #[error("minimisation at iteration {iteration}: {problem}")]
     Minimize { iteration: u64, problem: String },
+    /// The forces failed at a minimisation iteration; the cause is kept whole, so that the
+    /// scene can tell a fold from other failures.
+    #[error("minimisation at iteration {iteration}: {source}")]
+    MinimizeForces { iteration: u64, source: Box<EngineError> },
 }
 
 impl EngineError {
@@ -73,6 +77,15 @@ impl EngineError {
                 EngineError::Membrane { term, step, source: source.with_particle_offset(id_offset as usize) }
             }
             other => other,
+        }
+    }
+
+    /// Whether the membrane folded (adjacent bilayer normals beyond the fold limit).
+    pub fn is_fold(&self) -> bool {
+        match self {
+            EngineError::Kernel { source, .. } | EngineError::Membrane { source, .. } => matches!(source, KernelError::InvertedTriangle { .. }),
+            EngineError::MinimizeForces { source, .. } => source.is_fold(),
+            _ => false,
         }
     }
 }

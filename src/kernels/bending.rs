@@ -159,7 +159,7 @@ pub fn accumulate(
     let mut tally = Tally::default();
     for (k, (quad, pair)) in dihedrals.iter().zip(faces).enumerate() {
         let xe = gather(x, quad);
-        let (e, fe) = hinge(p, &xe).map_err(|fault| dihedral_error(k, quad, pair, &xe, fault))?;
+        let (e, fe) = hinge(p, &xe).map_err(|fault| dihedral_error(k, quad, pair, &xe, fault, p.fold_limit))?;
         tally.add(e, &xe, &fe);
         scatter(f, quad, &fe);
     }
@@ -167,8 +167,9 @@ pub fn accumulate(
 }
 
 /// The error for dihedral `k` (vertices `quad`, faces `pair`) that [`hinge`] refused. A fold
-/// is reported on the second face `(d, c, b)`: which of the two turned over is not defined.
-pub fn dihedral_error(k: usize, quad: &[u32; 4], pair: &[u32; 2], x: &[Vec3; 4], fault: HingeFault) -> KernelError {
+/// is reported on the second face `(d, c, b)`: which of the two turned over is not defined;
+/// the message gives the fold limit (radians) it went beyond.
+pub fn dihedral_error(k: usize, quad: &[u32; 4], pair: &[u32; 2], x: &[Vec3; 4], fault: HingeFault, fold_limit: f64) -> KernelError {
     if !x.iter().all(|p| p.iter().all(|c| c.is_finite())) {
         return KernelError::NonFinite { term: TERM, element: k };
     }
@@ -186,6 +187,7 @@ pub fn dihedral_error(k: usize, quad: &[u32; 4], pair: &[u32; 2], x: &[Vec3; 4],
             vertices: [d as usize, c as usize, b as usize],
             dihedral: k,
             angle_deg: angle.to_degrees(),
+            limit_deg: fold_limit.to_degrees(),
         },
     }
 }

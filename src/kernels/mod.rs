@@ -79,9 +79,10 @@ pub enum KernelError {
     DegenerateTriangle { term: &'static str, triangle: usize, vertices: [usize; 3], area: f64, area0: f64 },
     #[error(
         "{term}: triangle {triangle} {vertices:?} is inverted (its normal turned by {angle_deg:.1}° \
-         against its neighbour across dihedral {dihedral}); the membrane has folded"
+         against its neighbour across dihedral {dihedral}, beyond the fold limit of {limit_deg:.1}°); \
+         the membrane has folded"
     )]
-    InvertedTriangle { term: &'static str, triangle: usize, vertices: [usize; 3], dihedral: usize, angle_deg: f64 },
+    InvertedTriangle { term: &'static str, triangle: usize, vertices: [usize; 3], dihedral: usize, angle_deg: f64, limit_deg: f64 },
     #[error("{term}: element {element} has a non-finite position or velocity")]
     NonFinite { term: &'static str, element: usize },
     #[error("{term}: vertex {vertex} has a non-finite position")]
@@ -143,7 +144,9 @@ impl KernelError {
             SpringAtFullExtension { spring, i, j, length, max_length, x } => SpringAtFullExtension { spring, i: o(i), j: o(j), length, max_length, x },
             SpringCollapsed { spring, i, j } => SpringCollapsed { spring, i: o(i), j: o(j) },
             DegenerateTriangle { term, triangle, vertices, area, area0 } => DegenerateTriangle { term, triangle, vertices: vertices.map(o), area, area0 },
-            InvertedTriangle { term, triangle, vertices, dihedral, angle_deg } => InvertedTriangle { term, triangle, vertices: vertices.map(o), dihedral, angle_deg },
+            InvertedTriangle { term, triangle, vertices, dihedral, angle_deg, limit_deg } => {
+                InvertedTriangle { term, triangle, vertices: vertices.map(o), dihedral, angle_deg, limit_deg }
+            }
             ZeroSeparation { term, pair, i, j } => ZeroSeparation { term, pair, i: o(i), j: o(j) },
             NonFiniteVertex { term, vertex } => NonFiniteVertex { term, vertex: o(vertex) },
             ThroughWall { term, vertex, depth, axial } => ThroughWall { term, vertex: o(vertex), depth, axial },

@@ -460,6 +460,10 @@ impl<'a> Plan<'a> {
                 }
             }
         }
+        if t.bending {
+            // The scene's own number, not the model's radians: the plugin converts it as the scene does.
+            add("fold_limit", model.scene.cell.fold_limit_deg, "largest angle between adjacent bilayer normals before a fold stops the run, degrees (cell.fold_limit_deg)".into());
+        }
         if let Some(f) = model.fluid {
             add("rho", f.density, "fluid number density".into());
             add("rc", f.cutoff, "DPD cut-off".into());
@@ -814,7 +818,7 @@ impl<'a> Plan<'a> {
             w.push_str("angle_coeff     1                                    # surface triangles (for the fixes only)\n");
         }
         if t.bending {
-            w.push_str("dihedral_style  rbc/bending\n");
+            w.push_str("dihedral_style  rbc/bending fold_limit ${fold_limit}\n");
             w.push_str("dihedral_coeff  1 ${kb} 0\n");
         }
         let volume = self.volume_keywords();

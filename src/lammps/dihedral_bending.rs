@@ -77,7 +77,8 @@ impl DihedralFault {
             DihedralFault::Folded { atoms, angle_deg, limit_deg } => format!(
                 "{STYLE}: the membrane has folded at the dihedral of atoms {} on step {step}: the normals \
                  of its two faces are {angle_deg:.1} degrees apart, beyond the fold limit of {limit_deg} \
-                 degrees (dihedral_style rbc/bending fold_limit)",
+                 degrees (dihedral_style rbc/bending fold_limit; in a deck from rbc gen the variable \
+                 fold_limit, from the scene's cell.fold_limit_deg: a valid coarse mesh may need a larger one)",
                 ids(atoms)
             ),
             DihedralFault::BadCoeff { dihedral_type, why } => {

@@ -16,7 +16,7 @@ use crate::scene::model::FIRST_ID;
 use crate::scene::native::{Event, Progress, Snapshot, StageOutcome};
 use crate::scene::{Model, Protocol};
 use crate::Vec3;
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use std::path::Path;
 
 /// The deck's commands, `&`-continued lines joined, comments and blank lines dropped.
@@ -126,7 +126,12 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut lmp = Lammps::open(&refs)?;
     let sampler = Sampler { model, energies: deck.energies.clone(), coupling: model.params.two().is_some() && model.terms.coupling_elastic };
-    let fail = |command: &str| format!("LAMMPS running `{command}` of {} (log: {})", deck.input_file(), log.display());
+    // A fold of a prestressed cell gets the scene's hint after LAMMPS's message.
+    let fail = |command: &str, e: super::driver::LammpsError| {
+        let message = format!("{e:#}");
+        let hint = crate::scene::hints::after_message(&message, &model.params);
+        anyhow!("LAMMPS running `{command}` of {} (log: {}): {message}{hint}", deck.input_file(), log.display())
+    };
     match &model.protocol {
         Protocol::Dynamics { steps: scene_steps, .. } => {
             let total = steps.unwrap_or(*scene_steps);
@@ -134,7 +139,7 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
             let mut setup_done = false;
             for command in commands(&deck.input) {
                 if command.split_whitespace().collect::<Vec<_>>() != ["run", "${steps}"] {
-                    lmp.command(&command).with_context(|| fail(&command))?;
+                    lmp.command(&command).map_err(|e| fail(&command, e))?;
                     continue;
                 }
                 on(Event::Sample(&sampler.snapshot(&mut lmp)?));
@@ -142,7 +147,7 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
                 while step < total {
                     let chunk = (every - step % every).min(total - step);
                     let run = format!("run {chunk} pre {} post no", if setup_done { "no" } else { "yes" });
-                    lmp.command(&run).with_context(|| fail(&run))?;
+                    lmp.command(&run).map_err(|e| fail(&run, e))?;
                     setup_done = true;
                     step += chunk;
                     if step % every == 0 || step == total {
@@ -158,7 +163,7 @@ pub fn drive(model: &Model, dir: &Path, plugin: &Path, steps: Option<u64>, every
             for command in commands(&deck.input) {
                 let minimizing = command.starts_with("minimize");
                 let before = if minimizing { lmp.thermo("step")? as u64 } else { 0 };
-                lmp.command(&command).with_context(|| fail(&command))?;
+                lmp.command(&command).map_err(|e| fail(&command, e))?;
                 if !minimizing {
                     continue;
                 }

@@ -42,7 +42,7 @@ pub struct TermCase {
 /// this scene (C/A on a stress-free network) are left out.
 pub fn term_cases(model: &Model) -> Vec<TermCase> {
     let t = &model.terms;
-    let none = MembraneTerms { coupling_reaction: t.coupling_reaction, ..MembraneTerms::none() };
+    let none = MembraneTerms { coupling_reaction: t.coupling_reaction, fold_limit: t.fold_limit, ..MembraneTerms::none() };
     let mean_l0 = model.shape.edge_length.iter().sum::<f64>() / model.shape.edge_length.len() as f64;
     let membrane_only = |terms: MembraneTerms| {
         let mut m = without_fluid(model);

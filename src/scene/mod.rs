@@ -11,6 +11,7 @@
 pub mod budget;
 pub mod check;
 pub mod held;
+pub mod hints;
 pub mod model;
 pub mod spec;
 pub mod validate;

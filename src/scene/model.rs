@@ -19,7 +19,6 @@ use crate::kernels::dpd::{Dpd, DpdCoeffs};
 use crate::mesh::{generate, io as mesh_io, Mesh};
 use crate::model::cell::{CellKind, Membrane, Placement, ReferenceShape, Role};
 use crate::model::params::{
-    Repulsion,
     Geometry, OneComponent, OneComponentInputs, ShearModulusPreset, TwoComponent, TwoComponentInputs,
 };
 use crate::model::units::{paper_membrane_viscosity, Quantity, Units, PN_PER_UM, PN_S_PER_UM};
@@ -296,7 +295,7 @@ impl Model {
             }
         };
         let kbt = params.kbt();
-        let terms = terms_of(&scene.experiment, kind);
+        let terms = MembraneTerms { fold_limit: scene.cell.fold_limit_deg.to_radians(), ..terms_of(&scene.experiment, kind) };
 
         // Box and walls.
         let size = Vec3::from(scene.domain.size.map(um));
@@ -649,27 +648,17 @@ fn swell(
         forces.set_volume_ratio(ratio).map_err(SceneError::engine)?;
         sim.add_contribution(Box::new(forces)).map_err(SceneError::engine)?;
         minimize_fire2(&mut sim, &fire, FIRE_DT0, &stop, |_| {})
-            .map_err(|e| SceneError::Engine(format!("swelling to V/V0 = {ratio:.3} (stage {k} of {stages}): {e}{}", fold_hint(params))))?;
+            .map_err(|e| {
+                // Any failure of a compressively prestressed swelling is its fold (tests/scene.rs).
+                let hint = if e.is_fold() { super::hints::after(&e, &terms, params) } else { super::hints::prestress(params).to_string() };
+                SceneError::Engine(format!("swelling to V/V0 = {ratio:.3} (stage {k} of {stages}): {e}{hint}"))
+            })?;
         let s = sim.state();
         for i in 0..s.len() {
             x[s.ids[i] as usize] = s.unwrapped(sim.sim_box(), i);
         }
     }
     Ok(x)
-}
-
-/// What to try when a prestressed cell folds. A compressive prestress several times the shear
-/// modulus pushes the cytoskeleton's vertices along the surface wherever the mesh is
-/// irregular, and the bilayer, which has no shear stiffness, folds under the coupling on a
-/// coarse mesh: at T̄ = −30 pN/µm the unswollen cell folds at Nv = 200 and 500 and holds at
-/// Nv = 2000 (measured; −15 pN/µm holds at 500).
-fn fold_hint(params: &CellParams) -> &'static str {
-    match params.two().map(|p| p.cytoskeleton.repulsion) {
-        Some(Repulsion::Area { tension }) if tension < 0.0 => {
-            "; a compressive prestress folds the bilayer of a coarse mesh: use a finer mesh (cell.nv = 2000 holds at -30 pN/µm) or a smaller |cell.prestress|"
-        }
-        _ => "",
-    }
 }
 
 /// The x of the mouth of a pipette along +x on the axis through `centre` whose glass seals on

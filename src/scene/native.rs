@@ -19,7 +19,7 @@
 //! observables ([`crate::observe`]) and writes the files.
 
 use super::model::{types, Load, Model, Protocol, Stage, FIRE_DT0, FIRST_ID};
-use super::SceneError;
+use super::{hints, SceneError};
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
 use crate::engine::membrane::{MembraneForces, MembraneReport};
@@ -127,6 +127,11 @@ fn engine(e: EngineError) -> SceneError {
     SceneError::Engine(e.to_string())
 }
 
+/// The engine error with the scene's hint for it ([`hints::after`]).
+fn hinted(model: &Model, e: EngineError) -> String {
+    format!("{e}{}", hints::after(&e, &model.terms, &model.params))
+}
+
 /// The engine simulation of `model` on `threads` worker threads (see the module docs).
 pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError> {
     let dt = match model.protocol {
@@ -139,7 +144,8 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
     let forces = MembraneForces::new(&model.membrane, p.two(), p.one(), model.terms, FIRST_ID).map_err(engine)?;
     let report = forces.report();
     let membrane = Arc::new(Mutex::new(forces));
-    sim.add_contribution(Box::new(Shared(Arc::clone(&membrane)))).map_err(engine)?;
+    // Adding the term evaluates it: a mesh that folds at rest stops here.
+    sim.add_contribution(Box::new(Shared(Arc::clone(&membrane)))).map_err(|e| SceneError::Engine(hinted(model, e)))?;
     let bounce = match model.fluid {
         Some(_) => {
             let check_every = model.scene.run.thermo_every.max(1);
@@ -231,12 +237,12 @@ impl NativeRun {
                 let total = relax + steps.unwrap_or(*scene_steps);
                 let every = every.max(1);
                 let report_every = (total / 200).max(1);
-                self.sim.setup().map_err(|e| SceneError::Run(format!("setting up the run: {e}")))?;
+                self.sim.setup().map_err(|e| SceneError::Run(format!("setting up the run: {}", hinted(model, e))))?;
                 // The relaxation stage: steps without samples.
                 let mut step = 0;
                 while step < relax {
                     let to = ((step / report_every + 1) * report_every).min(relax);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("relaxing, steps {} to {to}: {e}", step + 1)))?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("relaxing, steps {} to {to}: {}", step + 1, hinted(model, e))))?;
                     step = to;
                     on(Event::Progress(Progress::Step { step, steps: total }));
                 }
@@ -245,7 +251,7 @@ impl NativeRun {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("running steps {} to {to}: {e}", step + 1)))?;
+                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("running steps {} to {to}: {}", step + 1, hinted(model, e))))?;
                     step = to;
                     // The last step is always sampled, whatever its remainder.
                     if step % every == 0 || step == total {
@@ -263,9 +269,11 @@ impl NativeRun {
                     // load); one that stops short of the tolerance is reported and the next runs.
                     let phase = |e: EngineError| {
                         let at = format!("minimising stage {} of {} ({})", index + 1, stages.len(), stage.label);
+                        let hint = hints::after(&e, &model.terms, &model.params);
                         match e {
-                            EngineError::Minimize { iteration, problem } => SceneError::Run(format!("{at}, iteration {iteration}: {problem}")),
-                            e => SceneError::Run(format!("{at}: {e}")),
+                            EngineError::Minimize { iteration, problem } => SceneError::Run(format!("{at}, iteration {iteration}: {problem}{hint}")),
+                            EngineError::MinimizeForces { iteration, source } => SceneError::Run(format!("{at}, iteration {iteration}: {source}{hint}")),
+                            e => SceneError::Run(format!("{at}: {e}{hint}")),
                         }
                     };
                     self.set_stage(stage).map_err(|e| SceneError::Run(format!("setting the load of stage {} ({}): {e}", index + 1, stage.label)))?;

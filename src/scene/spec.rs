@@ -102,6 +102,18 @@ pub struct CellSpec {
     /// Rotation of the cell about the y axis (degrees); 0 keeps its axis of symmetry along z.
     #[serde(default)]
     pub tilt: f64,
+    /// The largest angle between the normals of adjacent bilayer triangles (degrees, in
+    /// (0, 180]; 180 turns the check off): beyond it the membrane has folded and the run stops.
+    /// Coarse meshes have larger angles at rest (a tetrahedron 109.5° to 125°).
+    #[serde(default = "default_fold_limit")]
+    pub fold_limit_deg: f64,
+}
+
+/// The fold limit of `cell.fold_limit_deg` unless the scene sets one (degrees).
+pub const DEFAULT_FOLD_LIMIT_DEG: f64 = 120.0;
+
+fn default_fold_limit() -> f64 {
+    DEFAULT_FOLD_LIMIT_DEG
 }
 
 fn default_model() -> CellModel {

@@ -71,6 +71,9 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
             positive(field, v)?;
         }
     }
+    if !(c.fold_limit_deg > 0.0 && c.fold_limit_deg <= 180.0) {
+        return err("cell.fold_limit_deg", format!("{} must be an angle in degrees in (0, 180] (180 turns the fold check off; the default is {DEFAULT_FOLD_LIMIT_DEG})", c.fold_limit_deg));
+    }
     if !c.tilt.is_finite() {
         return err("cell.tilt", format!("{} is not finite", c.tilt));
     }
