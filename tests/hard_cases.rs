@@ -342,3 +342,20 @@ fn a_membrane_that_folds_is_an_error_naming_atoms_by_id() {
         assert!(clear(&e), "{e}");
     }
 }
+
+/// The paper's prestressed cytoskeleton (−30 pN/µm) folds the bilayer of the Nv = 500
+/// stretching cell in its first minimisation; the error gives what the docs promise (a finer
+/// mesh or a smaller prestress) besides the fold limit. It stopped with the fold alone.
+#[test]
+fn a_prestressed_cell_that_folds_says_what_to_change() {
+    let text = edited(
+        "stretching",
+        &[
+            ("forces = [0.0, 25.0, 50.0, 100.0, 150.0, 200.0]", "forces = [0.0]"),
+            ("cytoskeleton = \"stress-free\"", "cytoskeleton = \"prestressed\"\nprestress = -30.0"),
+        ],
+    );
+    let e = outcome(&text, 5000).expect_err("the prestressed Nv = 500 cell folds");
+    assert!(e.contains("the membrane has folded") && e.contains("minimising stage 1"), "{e}");
+    assert!(e.contains("use a finer mesh (cell.nv = 2000 holds at -30 pN/µm) or a smaller |cell.prestress|"), "{e}");
+}
