@@ -92,6 +92,20 @@ fn a_ten_million_vertex_cell_is_refused_at_once() {
     assert_refused("rbc mesh --nv 1e8", rbc(&["mesh", "--nv", "100000000"]), &["--nv 100000000", "budget"]);
 }
 
+/// A frame every step of 10¹² steps is petabytes of trajectory: `rbc gen` (whose deck dumps
+/// it) and `rbc run` refuse it before running, naming the dump interval. Both ran (gen wrote
+/// the deck, run started its 10¹² steps).
+#[test]
+fn a_trajectory_larger_than_the_disk_is_refused_naming_the_dump_interval() {
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("dump_every = 2000", "dump_every = 1"), ("steps = 100000", "steps = 1000000000000")]);
+    assert_refused("gen, dump_every = 1", gen("traj_gen", &text), &["run.dump_every", "the trajectory would take about", "PiB", "free in"]);
+    let dir = scratch("traj_run");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, &text).unwrap();
+    let run = rbc(&["run", scene.to_str().unwrap(), "-o", dir.join("out").to_str().unwrap()]);
+    assert_refused("run, dump_every = 1", run, &["run.dump_every", "1000000000000 steps", "raise it"]);
+}
+
 #[test]
 fn an_off_header_larger_than_the_file_allocates_nothing() {
     let text = "OFF\n999999999999 196 0\n0 0 0\n";

@@ -44,6 +44,9 @@ pub fn run(args: GenArgs) -> anyhow::Result<()> {
     let estimate = crate::scene::budget::check(&sourced)?;
     let cause = if sourced.scene.fluid.is_some() { "fluid.density × domain.size" } else { "cell.nv" };
     crate::scene::budget::check_output(estimate.data_file_bytes, &args.output, "the data file", cause).map_err(anyhow::Error::msg)?;
+    // The deck's dump goes into the same folder when LAMMPS runs it there.
+    let lammps_line = crate::scene::budget::LAMMPS_FRAME_LINE;
+    crate::scene::budget::check_trajectory(&sourced, &estimate, args.steps, lammps_line, &args.output, estimate.data_file_bytes)?;
     let model = Model::build(&sourced)?;
     let deck = Deck::build(&model, &DeckOptions { steps: args.steps, setup_only: args.setup_only, setup_stage: None })?;
     let written = deck.write(&args.output).with_context(|| format!("writing the deck of {}", args.scene))?;

@@ -121,8 +121,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     let steps = args.steps;
     let sourced = SourcedScene::load_with(name, &args.set)?;
+    let dir = args.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&sourced.scene.name));
+    // The trajectory grows with the steps: refuse one the folder cannot hold before the run
+    // (LAMMPS writes its own dump beside rbc's).
+    let line = crate::scene::budget::NATIVE_FRAME_LINE + if plugin.is_some() { crate::scene::budget::LAMMPS_FRAME_LINE } else { 0 };
+    crate::scene::budget::check_trajectory(&sourced, &crate::scene::budget::check(&sourced)?, steps, line, &dir, 0.0)?;
     let model = Model::build(&sourced)?;
-    let dir = args.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&model.scene.name));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     remove_stale_outputs(&dir)?;
 

@@ -1,6 +1,6 @@
 //! Resource bounds, checked from the scene before anything is allocated: the particle count,
-//! the memory of the particles, the membrane topology and the neighbour lists, and the size of
-//! the data file `rbc gen` writes. A scene above the budget is refused with the estimate and
+//! the memory of the particles, the membrane topology and the neighbour lists, the size of
+//! the data file `rbc gen` writes and of the trajectory a run writes. A scene above the budget is refused with the estimate and
 //! the field that drives it, instead of growing until the out-of-memory killer or an `alloc`
 //! abort stops it.
 //!
@@ -32,6 +32,13 @@ pub const BYTES_PER_GRID_CELL: u64 = 16;
 const SKIN: f64 = 0.3;
 /// Bytes of one data-file particle (its atom, velocity and per-atom lines).
 const DATA_LINE: u64 = 300;
+/// Bytes of one membrane particle's line in a trajectory frame, upper estimates: `rbc run`'s
+/// `id type x y z` (six decimals, about 40 B) and the deck's dump `id mol type x y z ix iy iz vx
+/// vy vz` (%.17g, about 170 B).
+pub const NATIVE_FRAME_LINE: u64 = 48;
+pub const LAMMPS_FRAME_LINE: u64 = 200;
+/// Bytes of a frame's header (timestep, atom count, box bounds).
+const FRAME_HEADER: u64 = 256;
 
 /// The limit set by `--max-memory` (bytes; 0: none set, use the machine's).
 static MAX_MEMORY: AtomicU64 = AtomicU64::new(0);
@@ -202,6 +209,51 @@ pub fn check(s: &SourcedScene) -> Result<Estimate, SceneError> {
     Ok(e)
 }
 
+/// The frames of the trajectory of a run of `steps` steps (the scene's unless given): dynamic
+/// scenes one every `run.dump_every` steps from step 0 and the last step, the relaxation stage
+/// included (the deck dumps it); quasi-static ones the start and one per stage.
+pub fn frames(scene: &super::Scene, steps: Option<u64>) -> f64 {
+    match &scene.experiment {
+        Experiment::Stretching { forces, .. } => forces.len() as f64 + 1.0,
+        Experiment::Micropipette { pressures, .. } => pressures.len() as f64 + 1.0,
+        _ => {
+            let total = scene.run.equilibrate as f64 + steps.or(scene.run.steps).unwrap_or(0) as f64;
+            (total / scene.run.dump_every.max(1) as f64).floor() + 2.0
+        }
+    }
+}
+
+/// Refuses a trajectory (membrane particles, `line` bytes each per frame, see
+/// [`NATIVE_FRAME_LINE`]) that would not fit in the free space of `dir` beside `beside` bytes of
+/// other output, naming the field that sets its size; returns its size otherwise.
+pub fn check_trajectory(s: &SourcedScene, e: &Estimate, steps: Option<u64>, line: u64, dir: &Path, beside: f64) -> Result<f64, SceneError> {
+    let frames = frames(&s.scene, steps);
+    let size = frames * (FRAME_HEADER as f64 + e.membrane_particles * line as f64);
+    let Some(free) = free_space(dir) else { return Ok(size) };
+    if size + beside <= free as f64 {
+        return Ok(size);
+    }
+    let run = &s.scene.run;
+    let (field, why) = if matches!(s.scene.experiment, Experiment::Stretching { .. } | Experiment::Micropipette { .. }) {
+        (if s.scene.cell.mesh.is_some() { "cell.mesh" } else { "cell.nv" }, "one frame per stage".to_string())
+    } else {
+        let total = steps.or(run.steps).unwrap_or(0) + run.equilibrate;
+        ("run.dump_every", format!("{total} steps at one frame every run.dump_every = {}: raise it, or run fewer steps", run.dump_every))
+    };
+    Err(s.invalid(
+        field,
+        format!(
+            "the trajectory would take about {} ({} frames of {} membrane particles; {why}), more than the {} free in {}{}",
+            bytes(size),
+            si(frames),
+            si(e.membrane_particles),
+            bytes(free as f64),
+            dir.display(),
+            if beside > 0.0 { format!(" beside the {} of the data file", bytes(beside)) } else { String::new() }
+        ),
+    ))
+}
+
 /// Refuses to generate a mesh of `nv` vertices (`rbc mesh --nv`) above the memory budget.
 pub fn check_mesh(nv: usize) -> Result<(), String> {
     let (budget, from) = memory_budget();
@@ -267,6 +319,21 @@ pub fn bytes(b: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Frames of a dynamic scene: one per dump interval from step 0 plus the last; of a
+    /// quasi-static one: the start and one per stage.
+    #[test]
+    fn trajectory_frames_follow_the_steps_and_the_dump_interval() {
+        let scene = |name: &str| super::super::SourcedScene::load(name).unwrap().scene;
+        let mut s = scene("fluctuations");
+        s.run.dump_every = 1000;
+        s.run.equilibrate = 0;
+        assert_eq!(frames(&s, Some(10_500)), 12.0);
+        s.run.dump_every = 1;
+        assert_eq!(frames(&s, Some(1_000_000_000_000)), 1e12 + 2.0);
+        let stretching = scene("stretching");
+        assert_eq!(frames(&stretching, None), 7.0);
+    }
 
     #[test]
     fn sizes_parse_with_binary_multiples() {
