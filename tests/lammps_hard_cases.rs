@@ -6,7 +6,7 @@
 
 mod lammps_common;
 
-use lammps_common::{plugin_path, scratch};
+use lammps_common::{lmp_binary, plugin_path, scratch};
 use rbc::lammps::check::{compare_terms, run_deck};
 use rbc::lammps::deck::{Deck, DeckOptions};
 use rbc::lammps::driver::check_plugin;
@@ -72,4 +72,39 @@ fn a_coarse_cell_passes_the_term_check_with_a_larger_fold_limit() {
     for r in &reports {
         assert!(r.max_rel_force_error < 1e-10, "{}: {:e}", r.term, r.max_rel_force_error);
     }
+}
+
+/// A generated deck runs with `lmp -in` however it finds the plugin, and none of the ways
+/// prints a failed `plugin load`: named with `-var plugin`, on LAMMPS_PLUGIN_PATH (where the
+/// deck's unconditional `plugin load` of the default name printed "Open of file ... failed"),
+/// or copied into the deck's folder (where the bare default name did not load).
+#[test]
+fn a_deck_finds_the_plugin_every_documented_way_without_a_failed_load() {
+    let text = BUILTIN.iter().find(|(n, _)| *n == "stretching").unwrap().1.replacen("nv = 500", "nv = 100", 1);
+    let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let deck = Deck::build(&model, &DeckOptions { setup_only: true, ..DeckOptions::default() }).unwrap();
+    let plugin = plugin_path();
+    let run = |case: &str, configure: &dyn Fn(&mut std::process::Command, &Path)| {
+        let dir = scratch(SUITE, case);
+        deck.write(&dir).unwrap();
+        let mut lmp = std::process::Command::new(lmp_binary());
+        lmp.args(["-in", &deck.input_file(), "-log", "none", "-nocite"]).current_dir(&dir).env_remove("LAMMPS_PLUGIN_PATH");
+        configure(&mut lmp, &dir);
+        let out = lmp.output().unwrap();
+        let screen = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success() && !screen.contains("ERROR"), "{case}: lmp failed:\n{screen}");
+        assert!(!screen.contains("Open of file"), "{case}: a failed plugin load is printed:\n{screen}");
+        assert!(screen.contains("E_springs"), "{case}: no thermo output:\n{screen}");
+    };
+    run("var_plugin", &|lmp, _| {
+        lmp.args(["-var", "plugin", plugin.to_str().unwrap()]);
+    });
+    run("plugin_path", &|lmp, _| {
+        lmp.env("LAMMPS_PLUGIN_PATH", plugin.parent().unwrap());
+    });
+    run("plugin_here", &|_, dir| {
+        let here = dir.join("librbc_lammps_plugin.so");
+        let _ = std::fs::remove_file(&here);
+        std::os::unix::fs::symlink(&plugin, &here).unwrap();
+    });
 }

@@ -681,8 +681,8 @@ impl<'a> Plan<'a> {
         writeln!(w, "#").unwrap();
         writeln!(w, "# Run from this folder with the rbc plugin (librbc_lammps_plugin.so, docs/lammps.md):").unwrap();
         writeln!(w, "#   lmp -var plugin /path/to/librbc_lammps_plugin.so -in in.{name}").unwrap();
-        writeln!(w, "# or put its folder on LAMMPS_PLUGIN_PATH (LAMMPS then loads it at start-up and the").unwrap();
-        writeln!(w, "# `plugin load` below only logs that it found nothing more to load): lmp -in in.{name}").unwrap();
+        writeln!(w, "# or put its folder on LAMMPS_PLUGIN_PATH (LAMMPS then loads it at start-up), or the plugin").unwrap();
+        writeln!(w, "# into this folder: lmp -in in.{name}").unwrap();
         writeln!(w, "# Any parameter below can be overridden the same way: lmp -var steps 1000 ...").unwrap();
         let (on, off) = self.terms_line();
         writeln!(w, "#").unwrap();
@@ -696,8 +696,12 @@ impl<'a> Plan<'a> {
             writeln!(w, "# Setup only: the initial state is evaluated (run 0) and the protocol is left out.").unwrap();
         }
         w.push('\n');
-        w.push_str("variable        plugin index librbc_lammps_plugin.so\n");
-        w.push_str("plugin          load ${plugin}\n");
+        // Loaded only where the file is: with the plugin found through LAMMPS_PLUGIN_PATH an
+        // unconditional `plugin load` of the default name printed "Open of file ... failed".
+        w.push_str("# the plugin: -var plugin FILE, else ./librbc_lammps_plugin.so if here, else LAMMPS_PLUGIN_PATH's\n");
+        w.push_str("variable        plugin index ./librbc_lammps_plugin.so\n");
+        w.push_str("variable        plugin_here equal is_file(${plugin})\n");
+        w.push_str("if              \"${plugin_here}\" then \"plugin load ${plugin}\"\n");
         w.push_str("# folder of the data file and the trajectory (a driver running several decks sets it)\n");
         w.push_str("variable        dir index .\n\n");
 
