@@ -71,7 +71,7 @@ fn snapshot(step: u64, time: f64, x: Vec<Vec3>) -> Snapshot {
         pressure_tensor: [0.0; 6],
         momentum: Vec3::zeros(),
     };
-    Snapshot { thermo, membrane_temperature: 0.0, membrane: MembraneReport::default(), bounce: None, x, stage: None }
+    Snapshot { thermo, membrane_temperature: 0.0, fluid_temperature: f64::NAN, membrane: MembraneReport::default(), bounce: None, x, stage: None }
 }
 
 /// The number after `key` in the summary lines.

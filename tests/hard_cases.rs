@@ -268,6 +268,29 @@ fn a_blown_up_run_names_the_step_not_the_build() {
     assert!(start.elapsed() < Duration::from_secs(60), "{:?}", start.elapsed());
 }
 
+/// Pressure-driven channel flow at τw = 1.5 Pa after 3000 steps: the raw temperature (all
+/// mobile particles, `temperature_K`) counts the flow as heat, over twice the set one; the
+/// fluid's thermal temperature (`fluid_temperature_peculiar_K`), its flow profile removed, is
+/// within 3 % of it. thermo.csv had only the raw one.
+#[test]
+fn the_fluids_thermal_temperature_has_the_flow_removed() {
+    let text = edited("channel-flow", &[("nv = 500", "nv = 100"), ("wall_shear_stress = 0.15", "wall_shear_stress = 1.5"), ("length = 2.5", "length = 1.0")]);
+    let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let mut run = native::simulation(&model, 1).unwrap();
+    let mut last = None;
+    run.drive(&model, Some(3000), 3000, |e| {
+        if let Event::Sample(s) = e {
+            last = Some(rbc::observe::thermo::row(&model, s));
+        }
+    })
+    .unwrap();
+    let row = last.unwrap();
+    let column = |name: &str| row[rbc::observe::thermo::COLUMNS.iter().position(|c| *c == name).unwrap()];
+    let (raw, thermal, set) = (column("temperature_K"), column("fluid_temperature_peculiar_K"), model.scene.units.temperature);
+    assert!(raw > 1.8 * set, "raw {raw} K, set {set} K: the flow should count as heat there");
+    assert!((thermal / set - 1.0).abs() < 0.03, "thermal {thermal} K, set {set} K (raw {raw} K)");
+}
+
 // ---- Stiff cases: a result or a clear error, in bounded time --------------------------------
 
 /// Runs a scene text for `steps` steps (or iterations per stage): Ok with the last sample's

@@ -108,3 +108,29 @@ fn a_deck_finds_the_plugin_every_documented_way_without_a_failed_load() {
         std::os::unix::fs::symlink(&plugin, &here).unwrap();
     });
 }
+
+/// The fluid's thermal temperature is one definition in both engines (the deck's
+/// `compute temp/profile` against the engine's bins), as is the raw temperature of the mobile
+/// atoms (LAMMPS's temp counted the resting wall layers too), so that the engines still
+/// compare: 200 steps of a channel flow, sample by sample.
+#[test]
+fn both_engines_report_the_same_temperatures() {
+    let text = BUILTIN.iter().find(|(n, _)| *n == "channel-flow").unwrap().1
+        .replacen("nv = 500", "nv = 100", 1).replacen("wall_shear_stress = 0.15", "wall_shear_stress = 1.5", 1).replacen("length = 2.5", "length = 1.0", 1);
+    let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let sample = |temperatures: &mut Vec<(f64, f64)>, e: rbc::scene::native::Event| {
+        if let rbc::scene::native::Event::Sample(s) = e {
+            temperatures.push((s.thermo.temperature, s.fluid_temperature));
+        }
+    };
+    let mut native = Vec::new();
+    let mut run = rbc::scene::native::simulation(&model, 1).unwrap();
+    run.drive(&model, Some(200), 100, |e| sample(&mut native, e)).unwrap();
+    let mut lammps = Vec::new();
+    rbc::lammps::run::drive(&model, &scratch(SUITE, "temperatures"), &plugin_path(), Some(200), 100, |e| sample(&mut lammps, e)).unwrap_or_else(|e| panic!("{e:#}"));
+    assert_eq!(native.len(), 3);
+    assert_eq!(native.len(), lammps.len());
+    for (k, (n, l)) in native.iter().zip(&lammps).enumerate() {
+        assert!((n.0 - l.0).abs() <= 1e-9 * n.0 && (n.1 - l.1).abs() <= 1e-9 * n.1, "sample {k}: native (raw, thermal) {n:?}, LAMMPS {l:?}");
+    }
+}

@@ -130,6 +130,10 @@ pub const VOLUME_COLUMN: &str = "V_cell";
 pub const AREA_KEYWORD: &str = "f_shape[1][2]";
 pub const VOLUME_KEYWORD: &str = "f_shape[1][4]";
 pub const BROKEN_KEYWORD: &str = "f_link[1]";
+/// The fluid's thermal temperature, its flow removed (decks with fluid; scene::thermal), and
+/// its thermo column.
+pub const PECULIAR_KEYWORD: &str = "v_T_peculiar";
+pub const PECULIAR_COLUMN: &str = "T_fluid_peculiar";
 
 /// The three files of a scene's deck, as text.
 #[derive(Debug, Clone, PartialEq)]
@@ -385,7 +389,7 @@ impl<'a> Plan<'a> {
         let mut v: Vec<Variable> = Vec::new();
         let mut add = |name: &str, value: f64, comment: String| {
             // Counts, steps and seeds must reach LAMMPS as integers ("1e5" is no integer there).
-            let integer = matches!(name, "seed" | "n" | "steps" | "maxiter" | "thermo_every" | "dump_every");
+            let integer = matches!(name, "seed" | "n" | "steps" | "maxiter" | "thermo_every" | "dump_every" | "T_bins" | "T_fluid_bins");
             let text = if integer { format!("{}", value as u64) } else { num(value) };
             v.push(Variable { name: name.to_string(), value, text, comment })
         };
@@ -473,6 +477,10 @@ impl<'a> Plan<'a> {
             add("gamma_in", f.gamma_inner, "DPD friction of the cytosol (inside)".into());
             add("gamma_io", 0.5 * (f.gamma_inner + f.gamma_outer), "DPD friction between cytosol and plasma".into());
             add("gamma_mem", f.gamma_membrane, "DPD friction between fluid and membrane".into());
+        }
+        if let Some(b) = crate::scene::thermal::PeculiarBins::of(model) {
+            add("T_bins", b.bins as f64, "bins along z of the fluid's thermal temperature (its flow profile removed)".into());
+            add("T_fluid_bins", b.fluid_bins as f64, "those overlapping the fluid: one degree of freedom less each".into());
         }
         if let Some(w) = model.walls {
             add("H", w.height, format!("channel height (walls at z = 0 and z = H), {}", phys(Quantity::Length, w.height, "µm", 1e6)));
@@ -930,6 +938,14 @@ impl<'a> Plan<'a> {
             names.push(("f_pull_plus", "E_load_plus"));
             names.push(("f_pull_minus", "E_load_minus"));
         }
+        if model.fluid.is_some() {
+            w.push_str("# the fluid's thermal temperature: the mean x velocity of each slab along z (the flow\n");
+            w.push_str("# profile) removed, over 3 N - T_fluid_bins degrees of freedom (rbc's fluid_temperature_peculiar_K)\n");
+            w.push_str("compute         T_flow fluid temp/profile 1 0 0 z ${T_bins}\n");
+            w.push_str("variable        T_peculiar equal (c_T_flow[1]+c_T_flow[2]+c_T_flow[3])/(3*count(fluid)-${T_fluid_bins})\n");
+            cols.push(PECULIAR_KEYWORD.into());
+            names.push((PECULIAR_KEYWORD, PECULIAR_COLUMN));
+        }
         cols.push(AREA_KEYWORD.into());
         cols.push(VOLUME_KEYWORD.into());
         names.push((AREA_KEYWORD, AREA_COLUMN));
@@ -949,7 +965,10 @@ impl<'a> Plan<'a> {
             Load::None => {}
         }
         writeln!(w, "thermo_style    custom {}", cols.join(" ")).unwrap();
-        w.push_str("thermo_modify   norm no format float %.15g\n");
+        // temp over the mobile atoms, 3 N - 3 degrees of freedom, as the engine's Thermo (group
+        // all counted the resting wall layers and held vertices).
+        w.push_str("compute         T_mobile mobile temp\n");
+        w.push_str("thermo_modify   norm no format float %.15g temp T_mobile\n");
         for (keyword, column) in names {
             writeln!(w, "thermo_modify   colname {keyword} {column}").unwrap();
         }

@@ -7,7 +7,7 @@
 //! after each `minimize` (one per quasi-static stage) a sample closes the stage. A sample reads
 //! the membrane's unwrapped positions and velocities and the thermo values the deck defines.
 
-use super::deck::{Deck, DeckOptions, EnergyTerm, AREA_KEYWORD, BROKEN_KEYWORD, VOLUME_KEYWORD};
+use super::deck::{Deck, DeckOptions, EnergyTerm, AREA_KEYWORD, BROKEN_KEYWORD, PECULIAR_KEYWORD, VOLUME_KEYWORD};
 use super::driver::Lammps;
 use crate::engine::membrane::MembraneReport;
 use crate::engine::minimize::{MinimizeReport, StopReason};
@@ -105,6 +105,7 @@ impl Sampler<'_> {
         Ok(Snapshot {
             thermo,
             membrane_temperature: if mobile > 0 { twice_ke / (3.0 * mobile as f64) } else { 0.0 },
+            fluid_temperature: if model.fluid.is_some() { lmp.evaluate(PECULIAR_KEYWORD)? } else { f64::NAN },
             membrane: report,
             bounce: None,
             x: membrane_x,

@@ -7,11 +7,12 @@ use crate::model::units::Quantity;
 use crate::scene::native::Snapshot;
 use crate::scene::Model;
 
-pub const COLUMNS: [&str; 19] = [
+pub const COLUMNS: [&str; 20] = [
     "step",
     "stage",
     "time_s",
     "temperature_K",
+    "fluid_temperature_peculiar_K",
     "membrane_temperature_K",
     "potential_energy_kBT",
     "e_springs_kBT",
@@ -41,6 +42,7 @@ pub fn comments(model: &Model) -> Vec<String> {
             "temperatures in K (kB T = {} K is the scene's); energies in units of kBT; area_ratio = A/A0 and volume_ratio = V/V0 of the bilayer (or single network) against the reference shape",
             model.scene.units.temperature
         ),
+        "temperature_K: all mobile particles' kinetic temperature, 2 KE / (3N - 3), the imposed flow included (LAMMPS's temp); fluid_temperature_peculiar_K: the fluid's thermal temperature, the mean x velocity of each 0.25-wide slab along z removed (the flow profile; LAMMPS compute temp/profile 1 0 0 z, the deck's T_fluid_peculiar), empty without fluid".to_string(),
         "stage: 1-based quasi-static stage (0 in dynamics); max_force_model: largest force on a mobile particle at the end of the stage (model units; the minimiser's criterion), 0 in dynamics".to_string(),
         "reflections: fluid bounces off membranes so far; leaked: fluid particles on the wrong side at the latest check".to_string(),
     ]
@@ -57,6 +59,7 @@ pub fn row(model: &Model, s: &Snapshot) -> Vec<f64> {
         stage,
         model.units.to_si(Quantity::Time, s.thermo.time),
         kelvin(s.thermo.temperature),
+        kelvin(s.fluid_temperature),
         kelvin(s.membrane_temperature),
         s.thermo.potential_energy / kbt,
         m.springs / kbt,

@@ -14,6 +14,7 @@ pub mod held;
 pub mod hints;
 pub mod model;
 pub mod spec;
+pub mod thermal;
 pub mod validate;
 pub mod native;
 pub mod regime;

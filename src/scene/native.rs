@@ -19,6 +19,7 @@
 //! observables ([`crate::observe`]) and writes the files.
 
 use super::model::{types, Load, Model, Protocol, Stage, FIRE_DT0, FIRST_ID};
+use super::thermal::PeculiarBins;
 use super::{hints, SceneError};
 use crate::engine::bounce::{BounceReport, LeakPolicy, MembraneBounceBack};
 use crate::engine::loads::{PatchHandle, PatchLoad, PipetteHandle, PipetteLoad};
@@ -64,6 +65,7 @@ pub struct NativeRun {
     bounce: Option<Arc<Mutex<BounceReport>>>,
     load: LoadHandles,
     nmembrane: usize,
+    thermal: Option<PeculiarBins>,
 }
 
 /// The outcome of one quasi-static stage.
@@ -89,6 +91,9 @@ pub struct Snapshot {
     pub thermo: Thermo,
     /// `Σ m v² / 3n` over the mobile membrane particles (kB = 1).
     pub membrane_temperature: f64,
+    /// The fluid's thermal temperature, its flow removed ([`super::thermal`]; kB = 1); NaN
+    /// without fluid.
+    pub fluid_temperature: f64,
     pub membrane: MembraneReport,
     pub bounce: Option<BounceReport>,
     /// Membrane positions, unwrapped, index = membrane id.
@@ -183,7 +188,7 @@ pub fn simulation(model: &Model, threads: usize) -> Result<NativeRun, SceneError
             LoadHandles::Pipette(handle)
         }
     };
-    Ok(NativeRun { sim, membrane, report, bounce, load, nmembrane: model.nmembrane() })
+    Ok(NativeRun { sim, membrane, report, bounce, load, nmembrane: model.nmembrane(), thermal: PeculiarBins::of(model) })
 }
 
 impl NativeRun {
@@ -205,6 +210,7 @@ impl NativeRun {
         Snapshot {
             thermo: self.sim.thermo(),
             membrane_temperature: if mobile > 0 { twice_ke / (3.0 * mobile as f64) } else { 0.0 },
+            fluid_temperature: self.thermal.map_or(f64::NAN, |t| t.temperature(s)),
             membrane: self.report.lock().unwrap_or_else(|e| e.into_inner()).clone(),
             bounce: self.bounce.as_ref().map(|b| *b.lock().unwrap_or_else(|e| e.into_inner())),
             x,
