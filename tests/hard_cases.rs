@@ -92,6 +92,20 @@ fn a_ten_million_vertex_cell_is_refused_at_once() {
     assert_refused("rbc mesh --nv 1e8", rbc(&["mesh", "--nv", "100000000"]), &["--nv 100000000", "budget"]);
 }
 
+/// A frame every step of 10¹² steps is petabytes of trajectory: `rbc gen` (whose deck dumps
+/// it) and `rbc run` refuse it before running, naming the dump interval. Both ran (gen wrote
+/// the deck, run started its 10¹² steps).
+#[test]
+fn a_trajectory_larger_than_the_disk_is_refused_naming_the_dump_interval() {
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("dump_every = 2000", "dump_every = 1"), ("steps = 100000", "steps = 1000000000000")]);
+    assert_refused("gen, dump_every = 1", gen("traj_gen", &text), &["run.dump_every", "the trajectory would take about", "PiB", "free in"]);
+    let dir = scratch("traj_run");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, &text).unwrap();
+    let run = rbc(&["run", scene.to_str().unwrap(), "-o", dir.join("out").to_str().unwrap()]);
+    assert_refused("run, dump_every = 1", run, &["run.dump_every", "1000000000000 steps", "raise it"]);
+}
+
 #[test]
 fn an_off_header_larger_than_the_file_allocates_nothing() {
     let text = "OFF\n999999999999 196 0\n0 0 0\n";
@@ -176,6 +190,31 @@ fn a_scene_refuses_an_inward_mesh_as_rbc_mesh_does() {
     assert!(mesh.contains("oriented inward") && mesh.contains("--flip-inward"), "{mesh}");
 }
 
+/// The fold limit is the scene's `cell.fold_limit_deg` (it was a fixed 120°): a valid
+/// tetrahedron, whose faces meet at up to 125°, stops with an error naming the field at the
+/// default and runs with a larger limit; a limit outside (0, 180] is refused naming it.
+#[test]
+fn the_fold_limit_is_a_scene_field_that_admits_a_valid_coarse_mesh() {
+    let dir = scratch("fold_limit");
+    let path = dir.join("tet.off");
+    std::fs::write(&path, "OFF\n4 4 0\n0 0 0\n3 0 0\n0 3 0\n0 0 3\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n").unwrap();
+    let scene = |limit: &str| edited("stretching", &[("nv = 500", &format!("mesh = {:?}{limit}", path.to_str().unwrap()))]);
+    let simulation = |text: &str| {
+        let model = Model::build(&SourcedScene::parse(text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+        native::simulation(&model, 1).map(|_| ()).map_err(|e| e.to_string())
+    };
+    let e = simulation(&scene("")).unwrap_err();
+    assert!(e.contains("beyond the fold limit of 120.0°") && e.contains("cell.fold_limit_deg = 120"), "{e}");
+    simulation(&scene("\nfold_limit_deg = 150")).unwrap_or_else(|e| panic!("a valid tetrahedron with a 150° limit: {e}"));
+    let model = Model::build(&SourcedScene::parse(&scene("\nfold_limit_deg = 150"), "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let deck = rbc::lammps::deck::Deck::build(&model, &rbc::lammps::deck::DeckOptions::default()).unwrap();
+    assert!(deck.input.contains("dihedral_style  rbc/bending fold_limit ${fold_limit}") && deck.input.contains("variable        fold_limit    index 150 "), "the deck passes the limit to the plugin");
+    for bad in ["0", "200", "nan"] {
+        let e = build_error(&scene(&format!("\nfold_limit_deg = {bad}")));
+        assert!(e.contains("cell.fold_limit_deg") && e.contains("(0, 180]"), "{bad}: {e}");
+    }
+}
+
 // ---- 5. Errors that name the right thing ----------------------------------------------------
 
 #[test]
@@ -227,6 +266,29 @@ fn a_blown_up_run_names_the_step_not_the_build() {
         Err(e) => panic!("not a run error: {e}"),
     }
     assert!(start.elapsed() < Duration::from_secs(60), "{:?}", start.elapsed());
+}
+
+/// Pressure-driven channel flow at τw = 1.5 Pa after 3000 steps: the raw temperature (all
+/// mobile particles, `temperature_K`) counts the flow as heat, over twice the set one; the
+/// fluid's thermal temperature (`fluid_temperature_peculiar_K`), its flow profile removed, is
+/// within 3 % of it. thermo.csv had only the raw one.
+#[test]
+fn the_fluids_thermal_temperature_has_the_flow_removed() {
+    let text = edited("channel-flow", &[("nv = 500", "nv = 100"), ("wall_shear_stress = 0.15", "wall_shear_stress = 1.5"), ("length = 2.5", "length = 1.0")]);
+    let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
+    let mut run = native::simulation(&model, 1).unwrap();
+    let mut last = None;
+    run.drive(&model, Some(3000), 3000, |e| {
+        if let Event::Sample(s) = e {
+            last = Some(rbc::observe::thermo::row(&model, s));
+        }
+    })
+    .unwrap();
+    let row = last.unwrap();
+    let column = |name: &str| row[rbc::observe::thermo::COLUMNS.iter().position(|c| *c == name).unwrap()];
+    let (raw, thermal, set) = (column("temperature_K"), column("fluid_temperature_peculiar_K"), model.scene.units.temperature);
+    assert!(raw > 1.8 * set, "raw {raw} K, set {set} K: the flow should count as heat there");
+    assert!((thermal / set - 1.0).abs() < 0.03, "thermal {thermal} K, set {set} K (raw {raw} K)");
 }
 
 // ---- Stiff cases: a result or a clear error, in bounded time --------------------------------
@@ -316,4 +378,21 @@ fn a_membrane_that_folds_is_an_error_naming_atoms_by_id() {
     if let Err(e) = outcome(&text, 2000) {
         assert!(clear(&e), "{e}");
     }
+}
+
+/// The paper's prestressed cytoskeleton (−30 pN/µm) folds the bilayer of the Nv = 500
+/// stretching cell in its first minimisation; the error gives what the docs promise (a finer
+/// mesh or a smaller prestress) besides the fold limit. It stopped with the fold alone.
+#[test]
+fn a_prestressed_cell_that_folds_says_what_to_change() {
+    let text = edited(
+        "stretching",
+        &[
+            ("forces = [0.0, 25.0, 50.0, 100.0, 150.0, 200.0]", "forces = [0.0]"),
+            ("cytoskeleton = \"stress-free\"", "cytoskeleton = \"prestressed\"\nprestress = -30.0"),
+        ],
+    );
+    let e = outcome(&text, 5000).expect_err("the prestressed Nv = 500 cell folds");
+    assert!(e.contains("the membrane has folded") && e.contains("minimising stage 1"), "{e}");
+    assert!(e.contains("use a finer mesh (cell.nv = 2000 holds at -30 pN/µm) or a smaller |cell.prestress|"), "{e}");
 }

@@ -11,8 +11,10 @@
 pub mod budget;
 pub mod check;
 pub mod held;
+pub mod hints;
 pub mod model;
 pub mod spec;
+pub mod thermal;
 pub mod validate;
 pub mod native;
 pub mod regime;
