@@ -23,11 +23,12 @@ fn rbc_run_of_a_dynamic_scene_writes_every_output() {
     assert!(o.iter().flatten().all(|v| v.is_finite()));
     let t = rows(&std::fs::read_to_string(dir.join("thermo.csv")).unwrap());
     assert_eq!(t.len(), o.len());
+    let column = |name: &str| rbc::observe::thermo::COLUMNS.iter().position(|c| *c == name).unwrap();
     for row in &t {
         assert!(row.iter().all(|c| c.is_finite()), "{row:?}");
         // Area and volume ratios stay at their constraints; nothing leaks.
-        assert!((row[13] - 1.0).abs() < 0.01 && (row[14] - 1.0).abs() < 0.01, "{row:?}");
-        assert_eq!(row[17], 0.0, "leaked particles: {row:?}");
+        assert!((row[column("area_ratio")] - 1.0).abs() < 0.01 && (row[column("volume_ratio")] - 1.0).abs() < 0.01, "{row:?}");
+        assert_eq!(row[column("leaked")], 0.0, "leaked particles: {row:?}");
     }
     let traj = std::fs::read_to_string(dir.join("traj.lammpstrj")).unwrap();
     assert_eq!(traj.lines().filter(|l| *l == "ITEM: TIMESTEP").count(), 2, "frames at step 0 and at the last step, 60 (the dump interval is 100)");

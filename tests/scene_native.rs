@@ -47,9 +47,13 @@ fn assert_finite(model: &Model, observer: &Observer, snapshots: &[Snapshot], row
         let defined = row.iter().zip(&t.columns).filter(|(_, c)| !undefined_before_a_tongue(c));
         assert!(defined.clone().all(|(v, _)| v.is_finite()), "{}: {:?} {row:?}", model.scene.name, t.columns);
     }
+    // The fluid's thermal temperature does not exist without fluid (an empty CSV field).
+    let fluid_t = thermo::COLUMNS.iter().position(|c| *c == "fluid_temperature_peculiar_K").unwrap();
     for s in snapshots {
         let r = thermo::row(model, s);
-        assert!(r.iter().all(|v| v.is_finite()), "{}: thermo {r:?}", model.scene.name);
+        let defined = r.iter().enumerate().filter(|(k, _)| *k != fluid_t || model.fluid.is_some());
+        assert!(defined.all(|(_, v)| v.is_finite()), "{}: thermo {r:?}", model.scene.name);
+        assert_eq!(r[fluid_t].is_nan(), model.fluid.is_none(), "{}: thermo {r:?}", model.scene.name);
     }
     assert!(!observer.summary(model).is_empty());
 }
