@@ -395,4 +395,26 @@ fn a_prestressed_cell_that_folds_says_what_to_change() {
     let e = outcome(&text, 5000).expect_err("the prestressed Nv = 500 cell folds");
     assert!(e.contains("the membrane has folded") && e.contains("minimising stage 1"), "{e}");
     assert!(e.contains("use a finer mesh (cell.nv = 2000 holds at -30 pN/µm) or a smaller |cell.prestress|"), "{e}");
+    // The phase is the stage's iteration; the step counter does not advance while minimising.
+    assert!(e.contains("iteration") && !e.contains("at step"), "{e}");
+}
+
+/// A run that blows up writes the state it stopped in as the trajectory's last frame (at the
+/// failing step) and says so, beside the list of the files it wrote; the blown-up state was
+/// never dumped.
+#[test]
+fn a_blown_up_run_dumps_the_state_it_stopped_in() {
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 2.5e-4", "dt = 0.05")]);
+    let dir = scratch("blown-up");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, &text).unwrap();
+    let out_dir = dir.join("out");
+    let (code, err, took) = rbc(&["run", scene.to_str().unwrap(), "--steps", "2000", "-o", out_dir.to_str().unwrap()]);
+    assert!(code.is_some_and(|c| c != 0) && took < Duration::from_secs(120), "{code:?} after {took:?}: {err}");
+    let said = err.lines().find(|l| l.contains("is the state it stopped in")).unwrap_or_else(|| panic!("{err}"));
+    let timestep: u64 = said.split("(timestep ").nth(1).and_then(|t| t.split(')').next()).and_then(|t| t.parse().ok()).unwrap_or_else(|| panic!("{said}"));
+    let traj = std::fs::read_to_string(out_dir.join("traj.lammpstrj")).unwrap();
+    let last = traj.rsplit("ITEM: TIMESTEP\n").next().and_then(|t| t.lines().next()).and_then(|t| t.trim().parse::<u64>().ok());
+    assert_eq!(last, Some(timestep), "the trajectory's last frame is the failing step");
+    assert!(timestep > 0 && timestep <= 2000, "timestep {timestep}");
 }

@@ -51,7 +51,7 @@ fn assert_finite(model: &Model, observer: &Observer, snapshots: &[Snapshot], row
     let fluid_t = thermo::COLUMNS.iter().position(|c| *c == "fluid_temperature_peculiar_K").unwrap();
     for s in snapshots {
         let r = thermo::row(model, s);
-        let defined = r.iter().enumerate().filter(|(k, _)| *k != fluid_t || model.fluid.is_some());
+        let mut defined = r.iter().enumerate().filter(|(k, _)| *k != fluid_t || model.fluid.is_some());
         assert!(defined.all(|(_, v)| v.is_finite()), "{}: thermo {r:?}", model.scene.name);
         assert_eq!(r[fluid_t].is_nan(), model.fluid.is_none(), "{}: thermo {r:?}", model.scene.name);
     }

@@ -103,6 +103,8 @@ struct Outputs {
     thermo: BufWriter<File>,
     trajectory: BufWriter<File>,
     error: Option<std::io::Error>,
+    /// The timestep of the frame holding the state a failed run stopped in.
+    failed_frame: Option<u64>,
 }
 
 impl Outputs {
@@ -156,7 +158,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let observables_path = dir.join("observables.csv");
     let thermo_path = dir.join("thermo.csv");
     let trajectory_path = dir.join("traj.lammpstrj");
-    let mut out = Outputs { observables: create(&observables_path)?, thermo: create(&thermo_path)?, trajectory: create(&trajectory_path)?, error: None };
+    let mut out = Outputs { observables: create(&observables_path)?, thermo: create(&thermo_path)?, trajectory: create(&trajectory_path)?, error: None, failed_frame: None };
     let thermo_table = thermo::table();
     let header = observer.table().write_header(&mut out.observables, &observer.comments(&model));
     out.keep(header);
@@ -202,6 +204,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         }
         Event::Progress(p) => progress.show(&p),
+        Event::Failed(s) => {
+            // The state the run stopped in, as the trajectory's last frame (timestep: the
+            // failing step, or the failing stage's number).
+            let timestep = if matches!(model.protocol, Protocol::QuasiStatic { .. }) { stages.len() as u64 + 1 } else { s.thermo.step };
+            let frame = dump::write_frame(&mut out.trajectory, timestep, &model.sim_box, &s.x, &types);
+            out.keep(frame);
+            out.failed_frame = Some(timestep);
+        }
     };
     // A run that fails part-way still writes what it finished (the rows so far, the plot, the
     // summaries) before it reports the failure.
@@ -273,7 +283,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     record_outputs(&dir, &written)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     println!("wrote {} ({wall_s:.1} s)", names.join(", "));
-    driven.with_context(|| format!("{}: the run stopped early; the outputs above hold what it finished", model.scene.name))?;
+    let failed_frame = out.failed_frame.map_or(String::new(), |t| format!(", and the last frame of traj.lammpstrj (timestep {t}) is the state it stopped in"));
+    driven.with_context(|| format!("{}: the run stopped early; the outputs above hold what it finished{failed_frame}", model.scene.name))?;
     let unconverged: Vec<String> = stages
         .iter()
         .filter(|o| !o.converged())

@@ -436,6 +436,8 @@ fn attempt(sourced: &SourcedScene, threads: usize, outcome: &mut Outcome) -> any
             observer.record(&model, s);
         }
         Event::Progress(p) => progress.show(&p),
+        // A sweep point that fails is reported by its error; its state is not kept.
+        Event::Failed(_) => {}
     });
     outcome.run_s = t1.elapsed().as_secs_f64();
     eprintln!();

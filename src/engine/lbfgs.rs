@@ -164,7 +164,9 @@ pub fn minimize_lbfgs(
             continue;
         }
         gradient(sim, order.refresh(sim), &mut g_new);
-        let (mut s, mut y) = if pairs.len() == lbfgs.memory { pairs.pop_front().map(|(s, y, _)| (s, y)).unwrap() } else { (Vec::new(), Vec::new()) };
+        // The oldest pair's storage is reused once the memory is full.
+        let recycled = if pairs.len() == lbfgs.memory { pairs.pop_front() } else { None };
+        let (mut s, mut y) = recycled.map_or_else(|| (Vec::new(), Vec::new()), |(s, y, _)| (s, y));
         s.clear();
         s.extend(d.iter().map(|v| v * alpha));
         y.clear();

@@ -72,6 +72,17 @@ pub enum EngineError {
 impl EngineError {
     /// A kernel error of a membrane term whose arrays are indexed by membrane id, its
     /// particles renamed to the engine ids `id_offset + membrane id`.
+    /// The message without the step, for a failure whose phase the caller names instead (a
+    /// minimisation's iteration: the step counter does not advance while minimising).
+    pub fn without_step(&self) -> String {
+        match self {
+            EngineError::Kernel { term, source, .. } => format!("{term}: {source}"),
+            EngineError::Membrane { term, source, .. } => format!("{term}: {source} (atoms by their ids, as in the deck and the trajectory)"),
+            EngineError::Pair { id_i, id_j, problem, .. } => format!("DPD pair of ids {id_i} and {id_j}: {problem}"),
+            other => other.to_string(),
+        }
+    }
+
     pub fn with_atom_ids(self, id_offset: u32) -> EngineError {
         match self {
             EngineError::Kernel { term, step, source } if source.names_particles() => {

@@ -128,6 +128,11 @@ impl Progress {
 pub enum Event<'a> {
     Sample(&'a Snapshot),
     Progress(Progress),
+    /// The state in which the run stopped with an error (dynamics: at the failing step;
+    /// quasi-static: where the failing minimisation left it), sent once before the error
+    /// returns, so that it can be written as the trajectory's last frame. Not a sample: its
+    /// numbers may be the blown-up ones.
+    Failed(&'a Snapshot),
 }
 
 fn engine(e: EngineError) -> SceneError {
@@ -250,7 +255,10 @@ impl NativeRun {
                 let mut step = 0;
                 while step < relax {
                     let to = ((step / report_every + 1) * report_every).min(relax);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("relaxing, steps {} to {to}: {}", step + 1, hinted(model, e))))?;
+                    if let Err(e) = self.sim.proceed(to - step, 0, |_, _| {}) {
+                        on(Event::Failed(&self.snapshot()));
+                        return Err(SceneError::Run(format!("relaxing, steps {} to {to}: {}", step + 1, hinted(model, e))));
+                    }
                     step = to;
                     on(Event::Progress(Progress::Step { step, steps: total }));
                 }
@@ -259,7 +267,10 @@ impl NativeRun {
                     let next_sample = (step / every + 1) * every;
                     let next_report = (step / report_every + 1) * report_every;
                     let to = next_sample.min(next_report).min(total);
-                    self.sim.proceed(to - step, 0, |_, _| {}).map_err(|e| SceneError::Run(format!("running steps {} to {to}: {}", step + 1, hinted(model, e))))?;
+                    if let Err(e) = self.sim.proceed(to - step, 0, |_, _| {}) {
+                        on(Event::Failed(&self.snapshot()));
+                        return Err(SceneError::Run(format!("running steps {} to {to}: {}", step + 1, hinted(model, e))));
+                    }
                     step = to;
                     // The last step is always sampled, whatever its remainder.
                     if step % every == 0 || step == total {
@@ -280,7 +291,7 @@ impl NativeRun {
                         let hint = hints::after(&e, &model.terms, &model.params);
                         match e {
                             EngineError::Minimize { iteration, problem } => SceneError::Run(format!("{at}, iteration {iteration}: {problem}{hint}")),
-                            EngineError::MinimizeForces { iteration, source } => SceneError::Run(format!("{at}, iteration {iteration}: {source}{hint}")),
+                            EngineError::MinimizeForces { iteration, source } => SceneError::Run(format!("{at}, iteration {iteration}: {}{hint}", source.without_step())),
                             e => SceneError::Run(format!("{at}: {e}{hint}")),
                         }
                     };
@@ -299,8 +310,14 @@ impl NativeRun {
                     let minimized = match spec.method {
                         MinimizeMethod::Fire => minimize_fire2(&mut self.sim, &fire, FIRE_DT0, &stop, progress),
                         MinimizeMethod::Lbfgs => minimize_lbfgs(&mut self.sim, &spec.lbfgs(), &stop, progress),
-                    }
-                    .map_err(phase)?;
+                    };
+                    let minimized = match minimized {
+                        Ok(m) => m,
+                        Err(e) => {
+                            on(Event::Failed(&self.snapshot()));
+                            return Err(phase(e));
+                        }
+                    };
                     let mut snapshot = self.snapshot();
                     snapshot.stage = Some(StageOutcome { index, stage: stage.clone(), minimize: minimized });
                     on(Event::Sample(&snapshot));
