@@ -240,7 +240,7 @@ pub fn check(s: &SourcedScene) -> Result<(), SceneError> {
                 if m.memory == 0 || m.memory > 1000 {
                     return err("run.minimize", format!("memory = {} must be from 1 to 1000 (L-BFGS correction pairs; 3–20 is usual)", m.memory));
                 }
-                if m.method == MinimizeMethod::Lbfgs && kind == "micropipette" {
+                if m.method == MinimizeMethod::Lbfgs && matches!(scene.experiment, Experiment::Micropipette { .. }) {
                     return err(
                         "run.minimize",
                         "method = \"lbfgs\" needs forces that derive from an energy, and the micropipette's suction does not (its line search would fail); use method = \"fire\"".into(),
