@@ -179,7 +179,7 @@ fn the_last_step_is_always_sampled() {
 /// first sample is at its end, the observables start there, the deck runs it first.
 #[test]
 fn the_relaxation_stage_runs_before_the_first_sample() {
-    let text = edited("fluctuations", "dump_every = 2000", "dump_every = 20\nequilibrate = 40").replace("thermo_every = 200", "thermo_every = 20");
+    let text = edited("fluctuations", "dump_every = 2500", "dump_every = 20\nequilibrate = 40").replace("thermo_every = 25", "thermo_every = 20");
     let model = build(&text).unwrap();
     let mut observer = Observer::new(&model).unwrap();
     let mut steps = Vec::new();
@@ -197,23 +197,22 @@ fn the_relaxation_stage_runs_before_the_first_sample() {
     let deck = rbc::lammps::deck::Deck::build(&model, &Default::default()).unwrap();
     let relax = deck.input.find("run             ${equilibrate}").expect("the deck relaxes");
     assert!(relax < deck.input.find("run             ${steps}").unwrap());
-    let e = build(&edited("fluctuations", "dump_every = 2000", "dump_every = 2000\nequilibrate = 300")).unwrap_err();
-    assert!(e.contains("run.equilibrate") && e.contains("multiple of thermo_every (200)"), "{e}");
+    let e = build(&edited("fluctuations", "dump_every = 2500", "dump_every = 2500\nequilibrate = 310")).unwrap_err();
+    assert!(e.contains("run.equilibrate") && e.contains("multiple of thermo_every (25)"), "{e}");
 }
 
 /// After the relaxation stage the mean top height of the fluctuations scene does not drift.
 /// Without it the height sinks by about 20 nm over the first 0.05 s (docs/fluctuations.md).
-/// Long (40,000 + 60,000 steps, about 35 min on one core of the shared 2-core machine): run with
-/// `cargo test --profile test --features lammps --test dynamic -- --ignored drift`.
+/// 10 τ' of relaxation and 15 τ' sampled: 2,500 + 3,750 steps of the scene's Δt = 4e-3, about
+/// 20 s (it was 35 min at the old Δt = 2.5e-4, docs/timestep.md).
 #[test]
-#[ignore]
 fn the_mean_top_height_does_not_drift_after_the_relaxation_stage() {
-    let text = edited("fluctuations", "dump_every = 2000", "dump_every = 2000\nequilibrate = 40000");
+    let text = edited("fluctuations", "dump_every = 2500", "dump_every = 2500\nequilibrate = 2500");
     let model = build(&text).unwrap();
     let mut observer = Observer::new(&model).unwrap();
     native::simulation(&model, 1)
         .unwrap()
-        .drive(&model, Some(60000), 200, |e| {
+        .drive(&model, Some(3750), 25, |e| {
             if let Event::Sample(s) = e {
                 observer.record(&model, s);
             }

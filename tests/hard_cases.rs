@@ -97,7 +97,7 @@ fn a_ten_million_vertex_cell_is_refused_at_once() {
 /// the deck, run started its 10¹² steps).
 #[test]
 fn a_trajectory_larger_than_the_disk_is_refused_naming_the_dump_interval() {
-    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("dump_every = 2000", "dump_every = 1"), ("steps = 100000", "steps = 1000000000000")]);
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("dump_every = 2500", "dump_every = 1"), ("steps = 100000", "steps = 1000000000000")]);
     assert_refused("gen, dump_every = 1", gen("traj_gen", &text), &["run.dump_every", "the trajectory would take about", "PiB", "free in"]);
     let dir = scratch("traj_run");
     let scene = dir.join("scene.toml");
@@ -143,7 +143,7 @@ fn a_pipette_wider_than_the_cell_an_attachment_longer_than_its_contact_and_dt_1_
     assert!(e.contains("experiment.pipette_radius") && e.contains("not narrower than the cell"), "{e}");
     let e = build_error(&edited("channel-flow", &[("length = 2.5", "length = 50")]));
     assert!(e.contains("experiment.attachment.length") && e.contains("longer than the cell's contact"), "{e}");
-    let e = build_error(&edited("fluctuations", &[("dt = 2.5e-4", "dt = 1.0")]));
+    let e = build_error(&edited("fluctuations", &[("dt = 4e-3 ", "dt = 1.0")]));
     assert!(e.contains("run.dt") && e.contains("Groot & Warren"), "{e}");
 }
 
@@ -250,7 +250,7 @@ fn a_non_utf8_scene_names_the_line_and_byte() {
 /// and names membrane atoms by their ids (1-based, as in the deck and the trajectory).
 #[test]
 fn a_blown_up_run_names_the_step_not_the_build() {
-    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 2.5e-4", "dt = 0.05")]);
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 4e-3 ", "dt = 0.05")]);
     let model = Model::build(&SourcedScene::parse(&text, "hard.toml", Path::new(".")).unwrap()).unwrap();
     let start = Instant::now();
     let mut run = native::simulation(&model, 1).unwrap();
@@ -347,7 +347,7 @@ fn regex_free_replace_list(text: &str, key: &str, line: &str) -> String {
 #[test]
 fn timesteps_from_1e_3_to_1e_2() {
     for dt in ["1e-3", "3e-3", "1e-2"] {
-        let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 2.5e-4", &format!("dt = {dt}"))]);
+        let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 4e-3 ", &format!("dt = {dt}"))]);
         if let Err(e) = outcome(&text, 100) {
             assert!(clear(&e), "dt = {dt}: {e}");
         }
@@ -404,7 +404,7 @@ fn a_prestressed_cell_that_folds_says_what_to_change() {
 /// never dumped.
 #[test]
 fn a_blown_up_run_dumps_the_state_it_stopped_in() {
-    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 2.5e-4", "dt = 0.05")]);
+    let text = edited("fluctuations", &[("nv = 500", "nv = 100"), ("size = [12.0, 12.0, 8.0]", "size = [10.0, 10.0, 6.0]"), ("dt = 4e-3 ", "dt = 0.05")]);
     let dir = scratch("blown-up");
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, &text).unwrap();

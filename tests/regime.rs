@@ -111,6 +111,6 @@ fn scenes_outside_the_regime_are_refused_unless_they_ask() {
     let r = regime(&slow);
     assert!(r.reynolds <= LIMIT && r.mach <= LIMIT && r.stress_over_bulk <= LIMIT, "{r:?}");
     // Fluctuations have no imposed flow: nothing to allow.
-    let e = parse(&builtin("fluctuations").replace("dump_every = 2000", "dump_every = 2000\nallow_regime = \"why\"")).unwrap_err();
+    let e = parse(&builtin("fluctuations").replace("dump_every = 2500", "dump_every = 2500\nallow_regime = \"why\"")).unwrap_err();
     assert!(e.contains("run.allow_regime") && e.contains("only tank-treading and channel-flow"), "{e}");
 }

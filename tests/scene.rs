@@ -119,7 +119,7 @@ fn bad_scenes_name_the_field_and_its_line() {
     assert!(e.contains("unknown variant `stretch`") && e.contains("tank-treading"), "{e}");
     let e = error_of(&s.replace("shear_modulus = 6.0", "shear_modulus = \"sick\""));
     assert!(e.contains("unknown preset \"sick\"") && e.contains("healthy-37"), "{e}");
-    let e = error_of(&builtin("tank-treading").replace("dt = 2.5e-4", "dt = 0.0"));
+    let e = error_of(&builtin("tank-treading").replace("dt = 2e-3 ", "dt = 0.0 "));
     assert!(e.contains("run.dt") && e.contains("positive"), "{e}");
     let e = error_of(&builtin("fluctuations").replace("[fluid]", "[other]"));
     assert!(e.contains("unknown field `other`"), "{e}");
@@ -129,6 +129,30 @@ fn bad_scenes_name_the_field_and_its_line() {
     assert!(e.contains("duplicate key `model`"), "{e}");
     let e = SourcedScene::load("no-such-scene").unwrap_err().to_string();
     assert!(e.contains("not a built-in scene") && e.contains("micropipette"), "{e}");
+}
+
+/// A timestep past the explicit stability limit of the membrane viscosity (docs/timestep.md:
+/// the tank-treading membrane's springs pass full extension within 34 steps at Δt = 3e-3) is
+/// refused before anything runs, naming the network, its damping rate and the largest Δt; the
+/// one-component membrane the same. Fluctuations, without membrane viscosity, is not limited by it.
+#[test]
+fn a_timestep_past_the_viscosity_stability_limit_is_refused() {
+    let tank = builtin("tank-treading");
+    let dt = tank.lines().find(|l| l.starts_with("dt = ")).expect("the scene sets dt").to_string();
+    let e = error_of(&tank.replace(&dt, "dt = 3e-3"));
+    assert!(e.contains("run.dt") && e.contains("cytoskeleton viscosity") && e.contains("λΔt = 2.4") && e.contains("run.dt ≤ 2.4"), "{e}");
+    let two_component_only = ["coupling_", "cytoskeleton_viscosity", "bilayer_viscosity"];
+    let one: String = tank
+        .replace("model = \"two-component\"", "model = \"one-component\"")
+        .lines()
+        .filter(|l| !two_component_only.iter().any(|f| l.starts_with(f)))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let e = error_of(&one.replace(&dt, "dt = 1e-2"));
+    assert!(e.contains("run.dt") && e.contains("membrane viscosity"), "{e}");
+    let fl = builtin("fluctuations");
+    let fdt = fl.lines().find(|l| l.starts_with("dt = ")).expect("the scene sets dt").to_string();
+    assert!(Model::build(&parse(&fl.replace(&fdt, "dt = 3e-3")).unwrap()).is_ok());
 }
 
 /// Any bytes give a scene or an error, never a panic: random mutations of the built-ins

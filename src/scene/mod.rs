@@ -18,6 +18,7 @@ pub mod thermal;
 pub mod validate;
 pub mod native;
 pub mod regime;
+pub mod stability;
 pub mod overrides;
 
 pub use model::{CellParams, Fluid, Load, Model, Protocol, Stage, Walls};

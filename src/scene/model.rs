@@ -9,6 +9,7 @@
 
 use super::spec::*;
 use super::{SceneError, SourcedScene};
+use super::stability::{check_timestep, ViscousNetwork};
 use crate::engine::fill::{fill, FluidFill};
 use crate::engine::membrane::{MembraneForces, MembraneTerms};
 use crate::engine::fire2::minimize_fire2;
@@ -373,6 +374,17 @@ impl Model {
                     format!("{} steps: a multiple of thermo_every ({}) and dump_every ({}), so that the samples after it fall where they would without it", r.equilibrate, r.thermo_every, r.dump_every),
                 ));
             }
+        }
+
+        if let (Protocol::Dynamics { dt, .. }, true) = (&protocol, terms.viscosity) {
+            let networks = match &params {
+                CellParams::Two(p) => vec![
+                    ViscousNetwork::of("cytoskeleton", &membrane.cytoskeleton.edges, &p.cytoskeleton_viscosity),
+                    ViscousNetwork::of("bilayer", &membrane.bilayer.edges, &p.bilayer_viscosity),
+                ],
+                CellParams::One(p) => vec![ViscousNetwork::of("membrane", &membrane.combined.edges, &p.viscosity)],
+            };
+            check_timestep(*dt, MASS, membrane.positions.len(), &networks).map_err(|m| invalid("run.dt", m))?;
         }
 
         // Particles: membrane (thermal velocities in dynamic scenes), then fluid and walls.
