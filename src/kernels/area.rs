@@ -12,7 +12,8 @@
 //! angular momentum. The triangle-geometry helpers here ([`area_and_gradient`],
 //! [`triangle_error`]) are shared with the bending and C/A terms.
 
-use super::{gather, scatter, KernelError, Tally};
+use super::bonded::{self, native_row, Bonded};
+use super::{gather, KernelError, Tally};
 use crate::geom::{area_vector2, triangle_area, Vec3};
 
 /// A triangle whose height over its longest edge is at most this fraction of that edge has
@@ -120,6 +121,29 @@ pub fn local_triangle(p: &LocalArea, area0: f64, x: &[Vec3; 3]) -> Option<(f64, 
     Some((energy, grad.map(|g| g * -slope)))
 }
 
+/// The local area term of a set of triangles, each with its own rest area.
+struct LocalTriangles<'a> {
+    p: &'a LocalArea,
+    area0: &'a [f64],
+}
+
+impl Bonded<3> for LocalTriangles<'_> {
+    type Row = [u32; 3];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
+        Ok(native_row(row))
+    }
+
+    #[inline]
+    fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {
+        let a0 = self.area0[t];
+        check_reference(LOCAL, "area0", t, a0)?;
+        local_triangle(self.p, a0, x).ok_or_else(|| triangle_error(LOCAL, t, tri, x, Some(a0)))
+    }
+}
+
 /// Adds the local area forces of all `triangles`, each with its own rest area `area0[t]`.
 pub fn accumulate_local(
     p: &LocalArea,
@@ -129,15 +153,7 @@ pub fn accumulate_local(
     f: &mut [Vec3],
 ) -> Result<Tally, KernelError> {
     assert_eq!(triangles.len(), area0.len(), "one rest area per triangle");
-    let mut tally = Tally::default();
-    for (t, (tri, &a0)) in triangles.iter().zip(area0).enumerate() {
-        check_reference(LOCAL, "area0", t, a0)?;
-        let xe = gather(x, tri);
-        let (e, fe) = local_triangle(p, a0, &xe).ok_or_else(|| triangle_error(LOCAL, t, tri, &xe, Some(a0)))?;
-        tally.add(e, &xe, &fe);
-        scatter(f, tri, &fe);
-    }
-    Ok(tally)
+    bonded::accumulate(&LocalTriangles { p, area0 }, triangles, x, f)
 }
 
 /// Global (per-cell) area stiffness `ka`.
@@ -213,14 +229,31 @@ pub fn accumulate_global(
         }
         cell_energy[cell] = penalty(p.ka, a, a0).0;
     }
-    let mut tally = Tally::default();
-    for (t, (tri, &cell)) in triangles.iter().zip(cell_of_triangle).enumerate() {
-        let xe = gather(x, tri);
-        let (_, grad) = area_and_gradient(&xe).ok_or_else(|| triangle_error(GLOBAL, t, tri, &xe, None))?;
-        let slope = penalty(p.ka, area[cell as usize], area0[cell as usize]).1;
-        let fe = grad.map(|g| g * -slope);
-        tally.add(0.0, &xe, &fe);
-        scatter(f, tri, &fe);
+    bonded::accumulate(&GlobalTriangles { p, cell_of_triangle, area, area0 }, triangles, x, f)
+}
+
+/// The forces of phase 2 of the global area term: each triangle pulled by its cell's strain.
+struct GlobalTriangles<'a> {
+    p: &'a GlobalArea,
+    cell_of_triangle: &'a [u32],
+    area: &'a [f64],
+    area0: &'a [f64],
+}
+
+impl Bonded<3> for GlobalTriangles<'_> {
+    type Row = [u32; 3];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
+        Ok(native_row(row))
     }
-    Ok(tally)
+
+    #[inline]
+    fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {
+        let cell = self.cell_of_triangle[t] as usize;
+        let (_, grad) = area_and_gradient(x).ok_or_else(|| triangle_error(GLOBAL, t, tri, x, None))?;
+        let slope = penalty(self.p.ka, self.area[cell], self.area0[cell]).1;
+        Ok((0.0, grad.map(|g| g * -slope)))
+    }
 }

@@ -17,7 +17,8 @@
 //! zero with zero torque.
 
 use super::area::{triangle_error, COLLAPSE_RATIO};
-use super::{gather, scatter, KernelError, Tally};
+use super::bonded::{self, native_row, Bonded};
+use super::{KernelError, Tally};
 use crate::geom::Vec3;
 use std::f64::consts::PI;
 
@@ -145,9 +146,30 @@ fn resolved_norm_squared(n: &Vec3, longest_sq: f64) -> Option<f64> {
     (n_sq > limit * limit).then_some(n_sq)
 }
 
-/// Adds the bending forces of all `dihedrals`. `faces[k]` are the numbers of dihedral `k`'s
-/// faces `(a, b, c)` and `(d, c, b)` ([`crate::mesh::Topology::edge_triangles`]); they only
-/// name the triangles in errors.
+/// The bending term of a set of dihedrals with their faces (see [`accumulate`]).
+struct Dihedrals<'a> {
+    p: &'a Bending,
+    faces: &'a [[u32; 2]],
+}
+
+impl Bonded<4> for Dihedrals<'_> {
+    type Row = [u32; 4];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 4], _: usize) -> Result<[usize; 4], KernelError> {
+        Ok(native_row(row))
+    }
+
+    #[inline]
+    fn eval(&self, k: usize, quad: &[u32; 4], _: &[usize; 4], x: &[Vec3; 4]) -> Result<(f64, [Vec3; 4]), KernelError> {
+        hinge(self.p, x).map_err(|fault| dihedral_error(k, quad, &self.faces[k], x, fault, self.p.fold_limit))
+    }
+}
+
+/// Adds the bending forces of all `dihedrals`. `faces[k]` are the numbers of dihedral `k`'s faces
+/// `(a, b, c)` and `(d, c, b)` ([`crate::mesh::Topology::edge_triangles`]); they only name the
+/// triangles in errors.
 pub fn accumulate(
     p: &Bending,
     dihedrals: &[[u32; 4]],
@@ -156,14 +178,7 @@ pub fn accumulate(
     f: &mut [Vec3],
 ) -> Result<Tally, KernelError> {
     assert_eq!(dihedrals.len(), faces.len(), "one face pair per dihedral");
-    let mut tally = Tally::default();
-    for (k, (quad, pair)) in dihedrals.iter().zip(faces).enumerate() {
-        let xe = gather(x, quad);
-        let (e, fe) = hinge(p, &xe).map_err(|fault| dihedral_error(k, quad, pair, &xe, fault, p.fold_limit))?;
-        tally.add(e, &xe, &fe);
-        scatter(f, quad, &fe);
-    }
-    Ok(tally)
+    bonded::accumulate(&Dihedrals { p, faces }, dihedrals, x, f)
 }
 
 /// The error for dihedral `k` (vertices `quad`, faces `pair`) that [`hinge`] refused. A fold

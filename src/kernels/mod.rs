@@ -5,7 +5,8 @@
 //! - an *element function*: the energy and exact forces of one spring, triangle, dihedral or
 //!   connection from its vertex positions; this is the physics and the only place it lives,
 //! - an *array driver* that loops the element function over a topology array, accumulates
-//!   forces into `f` and returns a [`Tally`] of energy and virial.
+//!   forces into `f` and returns a [`Tally`] of energy and virial; for the bonded membrane terms
+//!   this is the one generic list loop of [`bonded`], which the LAMMPS layer drives too.
 //!
 //! The native engine and the LAMMPS plugin both call these. Kernels take positions that are
 //! already unwrapped (minimum-image resolved) and know nothing about boxes, ranks or ghosts.
@@ -13,6 +14,7 @@
 //! domain (a spring at full extension, a zero-area triangle) is a [`KernelError`] naming it.
 
 pub mod rng;
+pub mod bonded;
 pub mod spring;
 pub mod viscosity;
 pub mod dpd;

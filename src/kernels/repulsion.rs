@@ -6,7 +6,8 @@
 //! rotation-invariant: it conserves momentum and angular momentum.
 
 use super::area::{area_and_gradient, triangle_error};
-use super::{gather, scatter, KernelError, Tally};
+use super::bonded::{self, native_row, Bonded};
+use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
 const TERM: &str = "C/A repulsion";
@@ -28,35 +29,38 @@ pub fn triangle(c: f64, x: &[Vec3; 3]) -> Option<(f64, [Vec3; 3])> {
     Some((energy, grad.map(|g| g * push)))
 }
 
-/// Adds the C/A forces of all `triangles`.
-pub fn accumulate(strength: &Strength, triangles: &[[u32; 3]], x: &[Vec3], f: &mut [Vec3]) -> Result<Tally, KernelError> {
-    match *strength {
-        Strength::Uniform(c) => {
-            check_c(None, c)?;
-            drive(triangles, x, f, |_| Ok(c))
-        }
-        Strength::PerTriangle(cs) => {
-            assert_eq!(cs.len(), triangles.len(), "one C per triangle");
-            drive(triangles, x, f, |t| check_c(Some(t), cs[t]).map(|_| cs[t]))
-        }
+/// The C/A term of a set of triangles.
+struct Triangles<'a> {
+    strength: Strength<'a>,
+}
+
+impl Bonded<3> for Triangles<'_> {
+    type Row = [u32; 3];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
+        Ok(native_row(row))
+    }
+
+    /// A uniform C was checked by [`accumulate`]; a per-triangle one is checked here.
+    #[inline]
+    fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {
+        let c = match self.strength {
+            Strength::Uniform(c) => c,
+            Strength::PerTriangle(cs) => check_c(Some(t), cs[t]).map(|_| cs[t])?,
+        };
+        triangle(c, x).ok_or_else(|| triangle_error(TERM, t, tri, x, None))
     }
 }
 
-fn drive(
-    triangles: &[[u32; 3]],
-    x: &[Vec3],
-    f: &mut [Vec3],
-    c_of: impl Fn(usize) -> Result<f64, KernelError>,
-) -> Result<Tally, KernelError> {
-    let mut tally = Tally::default();
-    for (t, tri) in triangles.iter().enumerate() {
-        let c = c_of(t)?;
-        let xe = gather(x, tri);
-        let (e, fe) = triangle(c, &xe).ok_or_else(|| triangle_error(TERM, t, tri, &xe, None))?;
-        tally.add(e, &xe, &fe);
-        scatter(f, tri, &fe);
+/// Adds the C/A forces of all `triangles`.
+pub fn accumulate(strength: &Strength, triangles: &[[u32; 3]], x: &[Vec3], f: &mut [Vec3]) -> Result<Tally, KernelError> {
+    match *strength {
+        Strength::Uniform(c) => check_c(None, c)?,
+        Strength::PerTriangle(cs) => assert_eq!(cs.len(), triangles.len(), "one C per triangle"),
     }
-    Ok(tally)
+    bonded::accumulate(&Triangles { strength: *strength }, triangles, x, f)
 }
 
 fn check_c(triangle: Option<usize>, c: f64) -> Result<(), KernelError> {

@@ -6,7 +6,8 @@
 //! maximum length `lm = l0 / x0` and its own `kp`, chosen so that the spring is force-free at
 //! its stress-free length `l0` (see [`SpringRest::stress_free`]).
 
-use super::{gather, scatter, KernelError, Tally};
+use super::bonded::{self, native_row, Bonded};
+use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
 /// The force law shared by all springs of a network (model units).
@@ -77,6 +78,30 @@ pub fn wlc_pow(law: &WlcPow, rest: &SpringRest, d: &Vec3) -> Result<(f64, Vec3),
     Ok((energy, d * (-tension * inv_l)))
 }
 
+/// The springs of a network: the shared law and each spring's rest parameters.
+struct Springs<'a> {
+    law: &'a WlcPow,
+    rest: &'a [SpringRest],
+}
+
+impl Bonded<2> for Springs<'_> {
+    type Row = [u32; 2];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 2], _: usize) -> Result<[usize; 2], KernelError> {
+        Ok(native_row(row))
+    }
+
+    #[inline]
+    fn eval(&self, s: usize, ends: &[u32; 2], _: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), KernelError> {
+        let rest = &self.rest[s];
+        let d = x[1] - x[0];
+        let (e, fj) = wlc_pow(self.law, rest, &d).map_err(|xr| spring_error(s, ends, &d, rest, xr))?;
+        Ok((e, [-fj, fj]))
+    }
+}
+
 /// Adds the forces of all `springs` (vertex pairs) with per-spring `rest` parameters.
 pub fn accumulate(
     law: &WlcPow,
@@ -86,16 +111,7 @@ pub fn accumulate(
     f: &mut [Vec3],
 ) -> Result<Tally, KernelError> {
     assert_eq!(springs.len(), rest.len(), "one rest state per spring");
-    let mut tally = Tally::default();
-    for (s, (ends, rest)) in springs.iter().zip(rest).enumerate() {
-        let xe = gather(x, ends);
-        let d = xe[1] - xe[0];
-        let (e, fj) = wlc_pow(law, rest, &d).map_err(|xr| spring_error(s, ends, &d, rest, xr))?;
-        let fe = [-fj, fj];
-        tally.add(e, &xe, &fe);
-        scatter(f, ends, &fe);
-    }
-    Ok(tally)
+    bonded::accumulate(&Springs { law, rest }, springs, x, f)
 }
 
 /// The error for spring `s` whose element function refused its length.

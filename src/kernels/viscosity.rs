@@ -11,7 +11,8 @@
 //! momentum unless `γT = 0`.
 
 use super::rng::{pair_normals, Stream};
-use super::{gather, scatter, KernelError, Tally};
+use super::bonded::{self, native_row, Bonded, Motion};
+use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
 const TERM: &str = "membrane viscosity";
@@ -118,6 +119,43 @@ pub fn edge_force(p: &Viscosity, amp: &NoiseAmplitudes, d: &Vec3, w: &Vec3, xi: 
     Some(dissipative + amp.isotropic * xi + amp.axial * xi.dot(&e) * e)
 }
 
+/// The viscous edges of one network in motion `m`, with the noise amplitudes at `m.dt`.
+struct Edges<'a> {
+    p: &'a Viscosity,
+    amp: NoiseAmplitudes,
+    m: Motion<'a>,
+}
+
+impl<'a> Edges<'a> {
+    /// `Err` for a timestep [`Viscosity::noise_amplitudes`] refuses.
+    fn new(p: &'a Viscosity, m: Motion<'a>) -> Result<Edges<'a>, KernelError> {
+        Ok(Edges { p, amp: p.noise_amplitudes(m.dt)?, m })
+    }
+}
+
+impl Bonded<2> for Edges<'_> {
+    type Row = [u32; 2];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; 2], _: usize) -> Result<[usize; 2], KernelError> {
+        Ok(native_row(row))
+    }
+
+    /// No energy; the dissipative and random force, `[-fj, fj]`.
+    #[inline]
+    fn eval(&self, k: usize, ends: &[u32; 2], v: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), KernelError> {
+        let ve = self.m.velocities(v);
+        let [i, j] = self.m.ids(v);
+        let xi = edge_normals(self.m.seed, self.m.step, i, j);
+        let d = x[1] - x[0];
+        let fj = edge_force(self.p, &self.amp, &d, &(ve[1] - ve[0]), &xi)
+            .filter(|fj| fj.iter().all(|c| c.is_finite()))
+            .ok_or_else(|| edge_error(k, ends, &d))?;
+        Ok((0.0, [-fj, fj]))
+    }
+}
+
 /// Adds the viscous and random forces of all `edges` (vertex pairs). `ids` are the global
 /// ids that key the noise, `step` the timestep number, `dt` the timestep. The tally has no
 /// energy, only the virial.
@@ -134,21 +172,7 @@ pub fn accumulate(
     f: &mut [Vec3],
 ) -> Result<Tally, KernelError> {
     assert!(v.len() == x.len() && ids.len() == x.len(), "one velocity and one id per position");
-    let amp = p.noise_amplitudes(dt)?;
-    let mut tally = Tally::default();
-    for (k, ends) in edges.iter().enumerate() {
-        let xe = gather(x, ends);
-        let ve = gather(v, ends);
-        let xi = edge_normals(seed, step, ids[ends[0] as usize], ids[ends[1] as usize]);
-        let d = xe[1] - xe[0];
-        let fj = edge_force(p, &amp, &d, &(ve[1] - ve[0]), &xi)
-            .filter(|fj| fj.iter().all(|c| c.is_finite()))
-            .ok_or_else(|| edge_error(k, ends, &d))?;
-        let fe = [-fj, fj];
-        tally.add(0.0, &xe, &fe);
-        scatter(f, ends, &fe);
-    }
-    Ok(tally)
+    bonded::accumulate(&Edges::new(p, Motion { v, ids, seed, step, dt })?, edges, x, f)
 }
 
 fn edge_error(k: usize, ends: &[u32; 2], d: &Vec3) -> KernelError {

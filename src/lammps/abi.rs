@@ -3,9 +3,11 @@
 //!
 //! Each style has one `extern "C"` compute function that takes LAMMPS's whole arrays once per
 //! compute (a per-element FFI call would cost more than a spring's arithmetic). The
-//! `#[repr(C)]` structs are mirrored field by field in `lammps-plugin/rbc_kernels.h`.
+//! `#[repr(C)]` structs are mirrored field by field in `lammps-plugin/rbc_kernels.h`. The bonded
+//! styles run their lists through [`crate::kernels::bonded::drive`] into [`Masked`].
 
 use crate::geom::Vec3;
+use crate::kernels::bonded::Sink;
 use std::ffi::c_char;
 
 // LAMMPS's `double **x` rows are three contiguous doubles; the slices below rely on `Vec3`
@@ -100,6 +102,51 @@ pub unsafe fn vec3s<'a>(p: *const [f64; 3], n: usize) -> &'a [Vec3] {
 /// As [`slice_mut`] for `3 n` doubles.
 pub unsafe fn vec3s_mut<'a>(p: *mut [f64; 3], n: usize) -> &'a mut [Vec3] {
     slice_mut(p as *mut Vec3, n)
+}
+
+/// The bonded styles' sink for [`crate::kernels::bonded::drive`]: each element's forces are added
+/// to the atoms this rank computes them for (all of them with `newton_bond` on; with it off only
+/// owned atoms, `< nlocal`, since the owner of each other atom computes the same element), and
+/// its results go to `per` for LAMMPS's own `ev_tally` when LAMMPS asked for them.
+pub struct Masked<'a, P> {
+    pub f: &'a mut [Vec3],
+    pub nlocal: usize,
+    pub newton_bond: bool,
+    pub per: Option<P>,
+}
+
+/// A style's per-element results for `ev_tally`: what it records of element `n`.
+pub trait PerElement<const K: usize> {
+    fn record(&mut self, n: usize, x: &[Vec3; K], energy: f64, f: &[Vec3; K]);
+}
+
+impl<const K: usize, P: PerElement<K>> Sink<K> for Masked<'_, P> {
+    #[inline]
+    fn atoms(&self) -> usize {
+        self.f.len()
+    }
+
+    #[inline]
+    fn add(&mut self, n: usize, v: &[usize; K], x: &[Vec3; K], energy: f64, f: &[Vec3; K]) {
+        for (&i, fi) in v.iter().zip(f) {
+            if self.newton_bond || i < self.nlocal {
+                self.f[i] += fi;
+            }
+        }
+        if let Some(out) = self.per.as_mut() {
+            out.record(n, x, energy, f);
+        }
+    }
+}
+
+/// The `K` atoms of a LAMMPS bond, angle or dihedral list row (`K` local atom indices, then the
+/// type), or `None` for a row with an atom at or beyond `nall` or a type outside `1..ntypes1`
+/// (`ntypes1` is the length of the coefficient array, entry 0 unused): a bug, never user input.
+#[inline]
+pub fn typed_row<const K: usize>(row: &[i32], nall: usize, ntypes1: usize) -> Option<[usize; K]> {
+    let atoms: [usize; K] = std::array::from_fn(|k| row[k] as usize);
+    let t = row[K] as usize;
+    (atoms.iter().all(|&i| i < nall) && t != 0 && t < ntypes1).then_some(atoms)
 }
 
 /// The virial of a force `f` acting at `r`, `r ⊗ f` in LAMMPS's order xx yy zz xy xz yz.

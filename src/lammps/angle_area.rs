@@ -11,8 +11,9 @@
 //! the prestress (`angle_coeff N kl prestress f T`, [`triangle_repulsion_constant`], the function
 //! the native engine's `SpringNetwork::repulsion_constant` uses).
 
-use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{slice, slice_mut, typed_row, vec3s, vec3s_mut, write_message, Masked, PerElement, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::{triangle_area, Vec3};
+use crate::kernels::bonded::{drive, Bonded};
 use crate::kernels::area::{local_triangle, LocalArea};
 use crate::kernels::repulsion;
 use crate::model::params::triangle_repulsion_constant;
@@ -185,6 +186,40 @@ pub struct PerAngle<'a> {
     pub forces: &'a mut [[f64; 6]],
 }
 
+impl PerElement<3> for PerAngle<'_> {
+    #[inline]
+    fn record(&mut self, n: usize, _: &[Vec3; 3], energy: f64, f: &[Vec3; 3]) {
+        self.energy[n] = energy;
+        self.forces[n][..3].copy_from_slice(f[0].as_slice());
+        self.forces[n][3..].copy_from_slice(f[2].as_slice());
+    }
+}
+
+/// LAMMPS's angle list as triangles: each type's coefficients and checked law, the reference
+/// positions for each triangle's A0 (and C in the prestress form).
+struct Triangles<'a> {
+    coeff: &'a [AreaCoeff],
+    laws: &'a [Result<LocalArea, String>],
+    xref: &'a [Vec3],
+}
+
+impl Bonded<3> for Triangles<'_> {
+    type Row = [i32; 4];
+    type Fault = AngleFault;
+
+    #[inline]
+    fn vertices(&self, n: usize, entry: &[i32; 4], nall: usize) -> Result<[usize; 3], AngleFault> {
+        typed_row(entry, nall.min(self.xref.len()), self.coeff.len()).ok_or(AngleFault::BadEntry { angle: n, entry: *entry })
+    }
+
+    #[inline]
+    fn eval(&self, _: usize, entry: &[i32; 4], atoms: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), AngleFault> {
+        let t = entry[3] as usize;
+        let law = self.laws[t].as_ref().map_err(|why| AngleFault::BadCoeff { angle_type: t, why: why.clone() })?;
+        triangle(&self.coeff[t], law, x, &atoms.map(|i| self.xref[i]), atoms)
+    }
+}
+
 /// Adds the area forces of LAMMPS's angle list `angles` (`[i1, i2, i3, type]`, local indices into
 /// `x`, `xref` and `f`, owned then ghost atoms). `coeff[type]` are the coefficients (entry 0
 /// unused). With `newton_bond` off only owned atoms (`< nlocal`) get forces.
@@ -197,32 +232,12 @@ pub fn compute(
     f: &mut [Vec3],
     nlocal: usize,
     newton_bond: bool,
-    mut per: Option<PerAngle>,
+    per: Option<PerAngle>,
 ) -> Result<(), AngleFault> {
     // Checked per type, but an error only counts for a type that has angles here: under
     // angle_style hybrid the other types' coefficients belong to other styles and are unset.
     let laws: Vec<Result<LocalArea, String>> = coeff.iter().map(AreaCoeff::validate).collect();
-    let nall = x.len().min(xref.len()).min(f.len());
-    for (n, entry) in angles.iter().enumerate() {
-        let [i1, i2, i3, t] = entry.map(|v| v as usize);
-        if [i1, i2, i3].iter().any(|&i| i >= nall) || t == 0 || t >= coeff.len() {
-            return Err(AngleFault::BadEntry { angle: n, entry: *entry });
-        }
-        let atoms = [i1, i2, i3];
-        let law = laws[t].as_ref().map_err(|why| AngleFault::BadCoeff { angle_type: t, why: why.clone() })?;
-        let (energy, fe) = triangle(&coeff[t], law, &atoms.map(|i| x[i]), &atoms.map(|i| xref[i]), &atoms)?;
-        for (&i, fi) in atoms.iter().zip(&fe) {
-            if newton_bond || i < nlocal {
-                f[i] += fi;
-            }
-        }
-        if let Some(out) = per.as_mut() {
-            out.energy[n] = energy;
-            out.forces[n][..3].copy_from_slice(fe[0].as_slice());
-            out.forces[n][3..].copy_from_slice(fe[2].as_slice());
-        }
-    }
-    Ok(())
+    drive(&Triangles { coeff, laws: &laws, xref }, angles, x, &mut Masked { f, nlocal, newton_bond, per })
 }
 
 /// The arrays of one compute, as LAMMPS holds them.

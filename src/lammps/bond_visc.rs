@@ -6,8 +6,9 @@
 //! the same step whatever the MPI decomposition, and the force is exactly antisymmetric. The
 //! term has no energy.
 
-use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{slice, slice_mut, typed_row, vec3s, vec3s_mut, write_message, Masked, PerElement, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::Vec3;
+use crate::kernels::bonded::{drive, Bonded, Motion};
 use crate::kernels::viscosity::{edge_force, edge_normals, NoiseAmplitudes, Viscosity};
 use std::ffi::c_char;
 
@@ -75,6 +76,45 @@ pub struct Noise {
     pub dt: f64,
 }
 
+/// Each bond's force on its atom i1, for `ev_tally_xyz`.
+impl PerElement<2> for &mut [[f64; 3]] {
+    #[inline]
+    fn record(&mut self, b: usize, _: &[Vec3; 2], _: f64, f: &[Vec3; 2]) {
+        self[b] = [f[0].x, f[0].y, f[0].z];
+    }
+}
+
+/// LAMMPS's bond list as viscous edges in motion `m`: each type's law and noise amplitudes, or
+/// why its coefficients (or the timestep) are invalid.
+struct Edges<'a> {
+    laws: &'a [Result<(Viscosity, NoiseAmplitudes), String>],
+    m: Motion<'a>,
+}
+
+impl Bonded<2> for Edges<'_> {
+    type Row = [i32; 3];
+    type Fault = ViscFault;
+
+    #[inline]
+    fn vertices(&self, b: usize, entry: &[i32; 3], nall: usize) -> Result<[usize; 2], ViscFault> {
+        let nall = nall.min(self.m.v.len()).min(self.m.ids.len());
+        typed_row(entry, nall, self.laws.len()).ok_or(ViscFault::BadEntry { bond: b, entry: *entry })
+    }
+
+    #[inline]
+    fn eval(&self, _: usize, entry: &[i32; 3], &[i, j]: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), ViscFault> {
+        let t = entry[2] as usize;
+        let (law, amp) = self.laws[t].as_ref().map_err(|why| ViscFault::BadParameter { why: format!("bond type {t}: {why}") })?;
+        let [id_i, id_j] = self.m.ids(&[i, j]);
+        let xi = edge_normals(self.m.seed, self.m.step, id_i, id_j);
+        let ve = self.m.velocities(&[i, j]);
+        let fj = edge_force(law, amp, &(x[1] - x[0]), &(ve[1] - ve[0]), &xi)
+            .filter(|fj| fj.iter().all(|c| c.is_finite()))
+            .ok_or_else(|| if x[1] == x[0] { ViscFault::ZeroLength { i, j } } else { ViscFault::NonFinite { i, j } })?;
+        Ok((0.0, [-fj, fj]))
+    }
+}
+
 /// Adds the viscous and random forces of LAMMPS's bond list `bonds` (`[i1, i2, type]`, local
 /// indices into `x`, `v`, `tag` and `f`). `coeff[type]` are the coefficients (entry 0 unused);
 /// `tag` are the global atom IDs that key the noise. With `newton_bond` off only owned atoms
@@ -90,40 +130,23 @@ pub fn compute(
     nlocal: usize,
     newton_bond: bool,
     noise: Noise,
-    mut fbond: Option<&mut [[f64; 3]]>,
+    fbond: Option<&mut [[f64; 3]]>,
 ) -> Result<(), ViscFault> {
+    // The kernel keys the noise on u32 ids: LAMMPS's positive tags, bit for bit (`tag as u32`).
+    // SAFETY: i32 and u32 have the same size and alignment, and every bit pattern is valid for both.
+    let ids = unsafe { std::slice::from_raw_parts(tag.as_ptr() as *const u32, tag.len()) };
+    let m = Motion { v, ids, seed: noise.seed, step: noise.step, dt: noise.dt };
     // Checked per type, but an error only counts for a type that has bonds here: under
     // bond_style hybrid the other types' coefficients belong to other styles and are unset.
     let laws: Vec<Result<(Viscosity, NoiseAmplitudes), String>> = coeff
         .iter()
         .map(|c| {
             let law = c.law()?;
-            let amp = law.noise_amplitudes(noise.dt).map_err(|e| e.to_string())?;
+            let amp = law.noise_amplitudes(m.dt).map_err(|e| e.to_string())?;
             Ok((law, amp))
         })
         .collect();
-    let nall = x.len().min(v.len()).min(tag.len()).min(f.len());
-    for (b, entry) in bonds.iter().enumerate() {
-        let [i, j, t] = entry.map(|k| k as usize);
-        if i >= nall || j >= nall || t == 0 || t >= laws.len() {
-            return Err(ViscFault::BadEntry { bond: b, entry: *entry });
-        }
-        let (law, amp) = laws[t].as_ref().map_err(|why| ViscFault::BadParameter { why: format!("bond type {t}: {why}") })?;
-        let xi = edge_normals(noise.seed, noise.step, tag[i] as u32, tag[j] as u32);
-        let fj = edge_force(law, amp, &(x[j] - x[i]), &(v[j] - v[i]), &xi)
-            .filter(|fj| fj.iter().all(|c| c.is_finite()))
-            .ok_or_else(|| if x[j] == x[i] { ViscFault::ZeroLength { i, j } } else { ViscFault::NonFinite { i, j } })?;
-        if newton_bond || i < nlocal {
-            f[i] -= fj;
-        }
-        if newton_bond || j < nlocal {
-            f[j] += fj;
-        }
-        if let Some(out) = fbond.as_mut() {
-            out[b] = [-fj.x, -fj.y, -fj.z];
-        }
-    }
-    Ok(())
+    drive(&Edges { laws: &laws, m }, bonds, x, &mut Masked { f, nlocal, newton_bond, per: fbond })
 }
 
 /// The arrays of one compute, as LAMMPS holds them.

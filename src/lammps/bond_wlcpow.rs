@@ -7,8 +7,9 @@
 //! may leave the repulsion out (`n = none`): WLC springs only, as in the prestressed network,
 //! whose `C/A` term (`angle_style rbc/area`) takes the repulsion's place.
 
-use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{slice, slice_mut, typed_row, vec3s, vec3s_mut, write_message, Masked, PerElement, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::Vec3;
+use crate::kernels::bonded::{drive, Bonded};
 use crate::kernels::spring::{spring_error, wlc_pow, SpringRest, WlcPow};
 use crate::kernels::KernelError;
 use std::ffi::c_char;
@@ -132,6 +133,47 @@ pub struct PerBond<'a> {
     pub fbond: &'a mut [f64],
 }
 
+impl PerElement<2> for PerBond<'_> {
+    #[inline]
+    fn record(&mut self, b: usize, x: &[Vec3; 2], energy: f64, f: &[Vec3; 2]) {
+        self.energy[b] = energy;
+        // f[1] = d * fbond exactly (the force is along the spring); d = -(x_i1 - x_i2).
+        let d = x[1] - x[0];
+        self.fbond[b] = f[1].dot(&d) / d.norm_squared();
+    }
+}
+
+/// LAMMPS's bond list as the kernel's springs: the coefficients of each type, the rest length
+/// of each spring from the reference positions of its atoms.
+struct Springs<'a> {
+    coeff: &'a [WlcPowCoeff],
+    xref: &'a [Vec3],
+}
+
+impl Bonded<2> for Springs<'_> {
+    type Row = [i32; 3];
+    type Fault = BondFault;
+
+    #[inline]
+    fn vertices(&self, b: usize, entry: &[i32; 3], nall: usize) -> Result<[usize; 2], BondFault> {
+        typed_row(entry, nall.min(self.xref.len()), self.coeff.len()).ok_or(BondFault::BadEntry { bond: b, entry: *entry })
+    }
+
+    #[inline]
+    fn eval(&self, b: usize, entry: &[i32; 3], &[i, j]: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), BondFault> {
+        let c = &self.coeff[entry[2] as usize];
+        let l0 = (self.xref[j] - self.xref[i]).norm();
+        if !(l0.is_finite() && l0 > 0.0) {
+            return Err(BondFault::BadReference { bond: b, i, j, l0 });
+        }
+        let rest = c.rest(l0);
+        let d = x[1] - x[0];
+        let (energy, fj) = wlc_pow(&c.law(), &rest, &d)
+            .map_err(|xr| BondFault::Kernel(spring_error(b, &[i as u32, j as u32], &d, &rest, xr)))?;
+        Ok((energy, [-fj, fj]))
+    }
+}
+
 /// Adds the spring forces of LAMMPS's bond list `bonds` (`[i1, i2, type]`, local indices into
 /// `x`, `xref` and `f`, which hold owned then ghost atoms). `coeff[type]` are the coefficients
 /// (entry 0 unused). As LAMMPS does, with `newton_bond` off only owned atoms (`< nlocal`) get
@@ -145,37 +187,9 @@ pub fn compute(
     f: &mut [Vec3],
     nlocal: usize,
     newton_bond: bool,
-    mut per_bond: Option<PerBond>,
+    per_bond: Option<PerBond>,
 ) -> Result<(), BondFault> {
-    let nall = x.len().min(xref.len()).min(f.len());
-    for (b, entry) in bonds.iter().enumerate() {
-        let [i, j, t] = *entry;
-        let (i, j, t) = (i as usize, j as usize, t as usize);
-        if i >= nall || j >= nall || t == 0 || t >= coeff.len() {
-            return Err(BondFault::BadEntry { bond: b, entry: *entry });
-        }
-        let c = &coeff[t];
-        let l0 = (xref[j] - xref[i]).norm();
-        if !(l0.is_finite() && l0 > 0.0) {
-            return Err(BondFault::BadReference { bond: b, i, j, l0 });
-        }
-        let rest = c.rest(l0);
-        let d = x[j] - x[i];
-        let (energy, fj) = wlc_pow(&c.law(), &rest, &d)
-            .map_err(|xr| BondFault::Kernel(spring_error(b, &[i as u32, j as u32], &d, &rest, xr)))?;
-        if newton_bond || i < nlocal {
-            f[i] -= fj;
-        }
-        if newton_bond || j < nlocal {
-            f[j] += fj;
-        }
-        if let Some(out) = per_bond.as_mut() {
-            out.energy[b] = energy;
-            // fj = d * fbond exactly (the force is along the spring); d = -(x_i1 - x_i2).
-            out.fbond[b] = fj.dot(&d) / d.norm_squared();
-        }
-    }
-    Ok(())
+    drive(&Springs { coeff, xref }, bonds, x, &mut Masked { f, nlocal, newton_bond, per: per_bond })
 }
 
 /// The arrays of one compute, as LAMMPS holds them (`x[0]`, `f[0]`, `bondlist[0]`, ...).

@@ -5,8 +5,9 @@
 //! faces `(i1, i2, i3)` and `(i4, i3, i2)`, both outward. LAMMPS's dihedral angle of the same
 //! atoms is `φ = θ + π`, so `θ0` here is `dihedral_style fourier`'s shift (docs/kernels/bending.md).
 
-use super::abi::{slice, slice_mut, vec3s, vec3s_mut, write_message, RbcReport, RBC_ERROR, RBC_OK};
+use super::abi::{slice, slice_mut, typed_row, vec3s, vec3s_mut, write_message, Masked, PerElement, RbcReport, RBC_ERROR, RBC_OK};
 use crate::geom::{triangle_area, Vec3};
+use crate::kernels::bonded::{drive, Bonded};
 use crate::kernels::bending::{hinge, Bending, HingeFault};
 use std::ffi::c_char;
 
@@ -99,6 +100,39 @@ pub struct PerDihedral<'a> {
     pub forces: &'a mut [[f64; 9]],
 }
 
+impl PerElement<4> for PerDihedral<'_> {
+    #[inline]
+    fn record(&mut self, n: usize, _: &[Vec3; 4], energy: f64, f: &[Vec3; 4]) {
+        self.energy[n] = energy;
+        let forces = &mut self.forces[n];
+        for (k, fk) in [f[0], f[2], f[3]].iter().enumerate() {
+            forces[3 * k..3 * k + 3].copy_from_slice(fk.as_slice());
+        }
+    }
+}
+
+/// LAMMPS's dihedral list as hinges, with each type's law or why its coefficients are invalid.
+struct Hinges<'a> {
+    laws: &'a [Result<Bending, String>],
+}
+
+impl Bonded<4> for Hinges<'_> {
+    type Row = [i32; 5];
+    type Fault = DihedralFault;
+
+    #[inline]
+    fn vertices(&self, n: usize, entry: &[i32; 5], nall: usize) -> Result<[usize; 4], DihedralFault> {
+        typed_row(entry, nall, self.laws.len()).ok_or(DihedralFault::BadEntry { dihedral: n, entry: *entry })
+    }
+
+    #[inline]
+    fn eval(&self, _: usize, entry: &[i32; 5], atoms: &[usize; 4], x: &[Vec3; 4]) -> Result<(f64, [Vec3; 4]), DihedralFault> {
+        let t = entry[4] as usize;
+        let law = self.laws[t].as_ref().map_err(|why| DihedralFault::BadCoeff { dihedral_type: t, why: why.clone() })?;
+        hinge(law, x).map_err(|fault| fault_of(fault, atoms, x, law))
+    }
+}
+
 /// Adds the bending forces of LAMMPS's dihedral list `dihedrals` (`[i1, i2, i3, i4, type]`, local
 /// indices into `x` and `f`, owned then ghost atoms). `laws[type]` are the parameters (entry 0
 /// unused), or why a type's coefficients are invalid: that is an error only for a type that has
@@ -112,32 +146,9 @@ pub fn compute(
     f: &mut [Vec3],
     nlocal: usize,
     newton_bond: bool,
-    mut per: Option<PerDihedral>,
+    per: Option<PerDihedral>,
 ) -> Result<(), DihedralFault> {
-    let nall = x.len().min(f.len());
-    for (n, entry) in dihedrals.iter().enumerate() {
-        let [i1, i2, i3, i4, t] = entry.map(|v| v as usize);
-        if [i1, i2, i3, i4].iter().any(|&i| i >= nall) || t == 0 || t >= laws.len() {
-            return Err(DihedralFault::BadEntry { dihedral: n, entry: *entry });
-        }
-        let atoms = [i1, i2, i3, i4];
-        let law = laws[t].as_ref().map_err(|why| DihedralFault::BadCoeff { dihedral_type: t, why: why.clone() })?;
-        let xe = atoms.map(|i| x[i]);
-        let (energy, fe) = hinge(law, &xe).map_err(|fault| fault_of(fault, &atoms, &xe, law))?;
-        for (&i, fi) in atoms.iter().zip(&fe) {
-            if newton_bond || i < nlocal {
-                f[i] += fi;
-            }
-        }
-        if let Some(out) = per.as_mut() {
-            out.energy[n] = energy;
-            let forces = &mut out.forces[n];
-            for (k, fk) in [fe[0], fe[2], fe[3]].iter().enumerate() {
-                forces[3 * k..3 * k + 3].copy_from_slice(fk.as_slice());
-            }
-        }
-    }
-    Ok(())
+    drive(&Hinges { laws }, dihedrals, x, &mut Masked { f, nlocal, newton_bond, per })
 }
 
 fn fault_of(fault: HingeFault, atoms: &[usize; 4], x: &[Vec3; 4], law: &Bending) -> DihedralFault {
