@@ -1,7 +1,8 @@
 //! `rbc params`: every model parameter of a cell, derived from physical inputs, with its
 //! physical value, its model value and the formula linking them.
 
-use super::units::{g, print_units, units_json, MatchArgs};
+use super::units::{print_units, units_json, MatchArgs};
+use crate::model::units::g;
 use crate::geom::triangle_area;
 use crate::mesh::generate;
 use crate::model::params::{

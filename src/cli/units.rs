@@ -1,7 +1,7 @@
 //! `rbc units`: the model's unit system from three matched quantities (eqs. S19–S27), and
 //! conversions of single values both ways.
 
-use crate::model::units::{Quantity, UnitMatch, Units, ZERO_CELSIUS};
+use crate::model::units::{g, Quantity, UnitMatch, Units, ZERO_CELSIUS};
 use anyhow::{anyhow, Context};
 use serde_json::{json, Map, Value};
 
@@ -100,27 +100,6 @@ pub fn units_json(units: &Units) -> Value {
         Value::Object(Quantity::ALL.iter().map(|q| (q.scale_key(), json!(q.formula()))).collect()),
     );
     Value::Object(map)
-}
-
-/// `x` with 6 significant digits, fixed-point when that is short, like C's `%g`.
-pub fn g(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let e = x.abs().log10().floor() as i32;
-    if (-4..6).contains(&e) {
-        let fixed = format!("{:.*}", (5 - e).max(0) as usize, x);
-        if fixed.contains('.') {
-            fixed.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            fixed
-        }
-    } else {
-        let sci = format!("{x:.5e}");
-        let (mantissa, exponent) = sci.split_once('e').expect("{:e} has an exponent");
-        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
-        format!("{mantissa}e{exponent}")
-    }
 }
 
 /// The unit system as a table for people.

@@ -21,12 +21,11 @@
 //! exactly the positions, velocities and parameters of the model, and the files depend on
 //! nothing but the model (no dates, no paths): regenerating gives the same bytes.
 
-use crate::cli::units::g;
 use crate::engine::membrane::{MembraneReport, MembraneTerms};
 use crate::kernels::coupling::Reaction;
 use crate::model::cell::CellKind;
 use crate::model::params::Repulsion;
-use crate::model::units::{Quantity, ZERO_CELSIUS};
+use crate::model::units::{g, Quantity, ZERO_CELSIUS};
 use crate::scene::model::{types, FIRE_DT0, FIRST_ID, MASS};
 use crate::scene::spec::MinimizeMethod;
 use crate::scene::{CellParams, Load, Model, Protocol};

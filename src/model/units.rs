@@ -342,3 +342,26 @@ impl Units {
         model * self.scale_of(d)
     }
 }
+
+/// `x` with 6 significant digits, fixed-point when that is short, like C's `%g`: how the
+/// parameter reports and the decks print physical values.
+pub fn g(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-4..6).contains(&e) {
+        let fixed = format!("{:.*}", (5 - e).max(0) as usize, x);
+        if fixed.contains('.') {
+            fixed.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            fixed
+        }
+    } else {
+        let sci = format!("{x:.5e}");
+        let (mantissa, exponent) = sci.split_once('e').expect("{:e} has an exponent");
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exponent}")
+    }
+}
+
