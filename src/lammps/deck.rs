@@ -28,6 +28,7 @@ use crate::model::params::Repulsion;
 use crate::model::units::{g, Quantity, ZERO_CELSIUS};
 use crate::scene::model::{types, FIRE_DT0, FIRST_ID, MASS};
 use crate::scene::spec::MinimizeMethod;
+use crate::scene::stability::{largest_stable_timestep, ViscousNetwork};
 use crate::scene::{CellParams, Load, Model, Protocol};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -492,7 +493,10 @@ impl<'a> Plan<'a> {
         }
         match &model.protocol {
             Protocol::Dynamics { dt, steps } => {
-                add("dt", *dt, format!("timestep, {}", phys(Quantity::Time, *dt, "µs", 1e6)));
+                let networks = if model.terms.viscosity { ViscousNetwork::of_cell(&model.params, &model.membrane) } else { Vec::new() };
+                let limit = largest_stable_timestep(MASS, model.nmembrane(), &networks);
+                let stable = limit.map_or(String::new(), |(network, max)| format!("; explicit limit of the {network} viscosity {} (docs/timestep.md)", g(max)));
+                add("dt", *dt, format!("timestep, {}{stable}", phys(Quantity::Time, *dt, "µs", 1e6)));
                 add("steps", *steps as f64, "steps to run".into());
                 if model.scene.run.equilibrate > 0 {
                     add("equilibrate", model.scene.run.equilibrate as f64, "relaxation steps before the sampled run".into());

@@ -377,13 +377,7 @@ impl Model {
         }
 
         if let (Protocol::Dynamics { dt, .. }, true) = (&protocol, terms.viscosity) {
-            let networks = match &params {
-                CellParams::Two(p) => vec![
-                    ViscousNetwork::of("cytoskeleton", &membrane.cytoskeleton.edges, &p.cytoskeleton_viscosity),
-                    ViscousNetwork::of("bilayer", &membrane.bilayer.edges, &p.bilayer_viscosity),
-                ],
-                CellParams::One(p) => vec![ViscousNetwork::of("membrane", &membrane.combined.edges, &p.viscosity)],
-            };
+            let networks = ViscousNetwork::of_cell(&params, &membrane);
             check_timestep(*dt, MASS, membrane.positions.len(), &networks).map_err(|m| invalid("run.dt", m))?;
         }
 

@@ -16,6 +16,8 @@
 //! largest eigenvalue from below; [`ITERATIONS`] steps put it within about 2 % on the scenes'
 //! meshes (the upper bound of the isotropic weight more than covers that).
 
+use super::model::CellParams;
+use crate::model::cell::Membrane;
 use crate::model::params::MembraneViscosity;
 
 /// Power iterations for the largest damping rate. Each costs one pass over the edges.
@@ -66,14 +68,40 @@ impl<'a> ViscousNetwork<'a> {
     pub fn of(name: &'static str, edges: &'a [[u32; 2]], v: &MembraneViscosity) -> ViscousNetwork<'a> {
         ViscousNetwork { name, edges, gamma_t: v.gamma_t, gamma_c: v.gamma_c }
     }
+
+    /// The networks of a cell that carry membrane viscosity, with their parameters.
+    pub fn of_cell(params: &'a CellParams, membrane: &'a Membrane) -> Vec<ViscousNetwork<'a>> {
+        match params {
+            CellParams::Two(p) => vec![
+                ViscousNetwork::of("cytoskeleton", &membrane.cytoskeleton.edges, &p.cytoskeleton_viscosity),
+                ViscousNetwork::of("bilayer", &membrane.bilayer.edges, &p.bilayer_viscosity),
+            ],
+            CellParams::One(p) => vec![ViscousNetwork::of("membrane", &membrane.combined.edges, &p.viscosity)],
+        }
+    }
+
+    /// The network's fastest damping rate λ on vertices of mass `mass` (`n` membrane vertices).
+    pub fn rate(&self, n: usize, mass: f64) -> f64 {
+        largest_damping_rate(n, self.edges, (self.gamma_t + self.gamma_c) / mass)
+    }
+}
+
+/// The largest Δt that keeps every network's explicit update stable, `2/λ` of the fastest, and
+/// that network's name; `None` without viscous edges.
+pub fn largest_stable_timestep(mass: f64, n: usize, networks: &[ViscousNetwork]) -> Option<(&'static str, f64)> {
+    networks
+        .iter()
+        .map(|net| (net.name, net.rate(n, mass)))
+        .filter(|(_, rate)| *rate > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(name, rate)| (name, STABILITY_LIMIT / rate))
 }
 
 /// Checks that `dt` keeps the explicit update of every network's viscosity stable (vertices of
 /// mass `mass`, `n` membrane vertices); the error says which network, its rate and the largest Δt.
 pub fn check_timestep(dt: f64, mass: f64, n: usize, networks: &[ViscousNetwork]) -> Result<(), String> {
     for net in networks {
-        let weight = (net.gamma_t + net.gamma_c) / mass;
-        let rate = largest_damping_rate(n, net.edges, weight);
+        let rate = net.rate(n, mass);
         if rate * dt > STABILITY_LIMIT {
             return Err(format!(
                 "Δt = {dt:e} τ' makes the explicit update of the {} viscosity unstable: its fastest \
@@ -132,5 +160,10 @@ mod tests {
         assert!(check_timestep(0.033, 1.0, 2, std::slice::from_ref(&net)).is_ok());
         let e = check_timestep(0.034, 1.0, 2, &[net]).unwrap_err();
         assert!(e.contains("cytoskeleton viscosity") && e.contains("λ = 60.0") && e.contains("3.333e-2"), "{e}");
+        let slow = ViscousNetwork { name: "bilayer", edges: &edges, gamma_t: 1.0, gamma_c: 1.0 };
+        let fast = ViscousNetwork { name: "cytoskeleton", edges: &edges, gamma_t: 20.0, gamma_c: 10.0 };
+        let (name, dt) = largest_stable_timestep(1.0, 2, &[slow, fast]).unwrap();
+        assert_eq!(name, "cytoskeleton");
+        assert!((dt - 2.0 / 60.0).abs() < 1e-12, "{dt}");
     }
 }
