@@ -268,7 +268,11 @@ fn a_particle_aimed_at_a_moving_triangle_is_reflected() {
 /// built-in fluctuations scene with one vertex held and every membrane term of the paper on
 /// (the membrane viscosity and the connections' friction thermostat the membrane too).
 fn cell_in_fluid(steps: u64) {
+    // Every term on, the membrane viscosity included, so Δt must stay below its explicit limit
+    // (2.49e-3, docs/timestep.md), not at the fluctuations scene's 4e-3.
     let text = BUILTIN.iter().find(|(n, _)| *n == "fluctuations").unwrap().1.replace("fixed_fraction = 0.13", "fixed_fraction = 0.002");
+    assert!(text.contains("dt = 4e-3 "), "the fluctuations scene's timestep changed");
+    let text = text.replace("dt = 4e-3 ", "dt = 2.5e-4 ");
     let sourced = SourcedScene::parse(&text, "test:cell-at-rest", std::path::Path::new(".")).unwrap();
     let mut model = Model::build(&sourced).unwrap();
     model.terms = MembraneTerms::default();
