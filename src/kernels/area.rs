@@ -12,7 +12,7 @@
 //! angular momentum. The triangle-geometry helpers here ([`area_and_gradient`],
 //! [`triangle_error`]) are shared with the bending and C/A terms.
 
-use super::bonded::{self, native_row, Bonded};
+use super::bonded::{self, NativeBonded};
 use super::{gather, KernelError, Tally};
 use crate::geom::{area_vector2, triangle_area, Vec3};
 
@@ -127,15 +127,7 @@ struct LocalTriangles<'a> {
     area0: &'a [f64],
 }
 
-impl Bonded<3> for LocalTriangles<'_> {
-    type Row = [u32; 3];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<3> for LocalTriangles<'_> {
     #[inline]
     fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {
         let a0 = self.area0[t];
@@ -240,15 +232,7 @@ struct GlobalTriangles<'a> {
     area0: &'a [f64],
 }
 
-impl Bonded<3> for GlobalTriangles<'_> {
-    type Row = [u32; 3];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<3> for GlobalTriangles<'_> {
     #[inline]
     fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {
         let cell = self.cell_of_triangle[t] as usize;

@@ -17,7 +17,7 @@
 //! zero with zero torque.
 
 use super::area::{triangle_error, COLLAPSE_RATIO};
-use super::bonded::{self, native_row, Bonded};
+use super::bonded::{self, NativeBonded};
 use super::{KernelError, Tally};
 use crate::geom::Vec3;
 use std::f64::consts::PI;
@@ -152,15 +152,7 @@ struct Dihedrals<'a> {
     faces: &'a [[u32; 2]],
 }
 
-impl Bonded<4> for Dihedrals<'_> {
-    type Row = [u32; 4];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 4], _: usize) -> Result<[usize; 4], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<4> for Dihedrals<'_> {
     #[inline]
     fn eval(&self, k: usize, quad: &[u32; 4], _: &[usize; 4], x: &[Vec3; 4]) -> Result<(f64, [Vec3; 4]), KernelError> {
         hinge(self.p, x).map_err(|fault| dihedral_error(k, quad, &self.faces[k], x, fault, self.p.fold_limit))

@@ -9,11 +9,14 @@
 //! `newton_bond`/`nlocal`, per-element energies and forces for `ev_tally`). A dissipative term
 //! carries its [`Motion`] (velocities, the ids that key the noise, seed, step, timestep).
 //!
+//! A native term implements only [`NativeBonded::eval`] (its rows are vertex indices, its faults
+//! kernel errors) and runs through [`accumulate`].
+//!
 //! Each platform has its own small term per style, since the parameters come from different
 //! places (per-element arrays natively; per-type coefficients and the reference positions
 //! `rbc_xref` in LAMMPS), and its own faults; the physics is the element function they share.
 
-use super::Tally;
+use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
 /// One kind of bonded element of `K` vertices with its parameters.
@@ -72,18 +75,37 @@ impl<const K: usize> Sink<K> for Scatter<'_> {
     }
 }
 
-/// [`drive`] into `f` natively: the tally of the elements' energy and virial.
-#[inline]
-pub fn accumulate<const K: usize, T: Bonded<K>>(term: &T, rows: &[T::Row], x: &[Vec3], f: &mut [Vec3]) -> Result<Tally, T::Fault> {
-    let mut sink = Scatter { f, tally: Tally::default() };
-    drive(term, rows, x, &mut sink)?;
-    Ok(sink.tally)
+/// A native engine term: its rows are the vertex indices of its elements (checked when the
+/// lists are built) and its faults kernel errors, so only the evaluation is its own.
+pub trait NativeBonded<const K: usize> {
+    /// Energy and forces of element `n` (row `row`, vertices `v` at positions `x`).
+    fn eval(&self, n: usize, row: &[u32; K], v: &[usize; K], x: &[Vec3; K]) -> Result<(f64, [Vec3; K]), KernelError>;
 }
 
-/// The vertex indices of a native element row.
+/// A [`NativeBonded`] term as the driver sees it.
+struct Native<'a, T>(&'a T);
+
+impl<const K: usize, T: NativeBonded<K>> Bonded<K> for Native<'_, T> {
+    type Row = [u32; K];
+    type Fault = KernelError;
+
+    #[inline]
+    fn vertices(&self, _: usize, row: &[u32; K], _: usize) -> Result<[usize; K], KernelError> {
+        Ok(row.map(|i| i as usize))
+    }
+
+    #[inline]
+    fn eval(&self, n: usize, row: &[u32; K], v: &[usize; K], x: &[Vec3; K]) -> Result<(f64, [Vec3; K]), KernelError> {
+        self.0.eval(n, row, v, x)
+    }
+}
+
+/// [`drive`] a native term into `f`: the tally of the elements' energy and virial.
 #[inline]
-pub fn native_row<const K: usize>(row: &[u32; K]) -> [usize; K] {
-    row.map(|i| i as usize)
+pub fn accumulate<const K: usize, T: NativeBonded<K>>(term: &T, rows: &[[u32; K]], x: &[Vec3], f: &mut [Vec3]) -> Result<Tally, KernelError> {
+    let mut sink = Scatter { f, tally: Tally::default() };
+    drive(&Native(term), rows, x, &mut sink)?;
+    Ok(sink.tally)
 }
 
 /// What a dissipative term needs beyond positions: velocities, the global ids that key its

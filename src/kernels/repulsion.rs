@@ -6,7 +6,7 @@
 //! rotation-invariant: it conserves momentum and angular momentum.
 
 use super::area::{area_and_gradient, triangle_error};
-use super::bonded::{self, native_row, Bonded};
+use super::bonded::{self, NativeBonded};
 use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
@@ -34,15 +34,7 @@ struct Triangles<'a> {
     strength: Strength<'a>,
 }
 
-impl Bonded<3> for Triangles<'_> {
-    type Row = [u32; 3];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 3], _: usize) -> Result<[usize; 3], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<3> for Triangles<'_> {
     /// A uniform C was checked by [`accumulate`]; a per-triangle one is checked here.
     #[inline]
     fn eval(&self, t: usize, tri: &[u32; 3], _: &[usize; 3], x: &[Vec3; 3]) -> Result<(f64, [Vec3; 3]), KernelError> {

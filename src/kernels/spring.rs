@@ -6,7 +6,7 @@
 //! maximum length `lm = l0 / x0` and its own `kp`, chosen so that the spring is force-free at
 //! its stress-free length `l0` (see [`SpringRest::stress_free`]).
 
-use super::bonded::{self, native_row, Bonded};
+use super::bonded::{self, NativeBonded};
 use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
@@ -84,15 +84,7 @@ struct Springs<'a> {
     rest: &'a [SpringRest],
 }
 
-impl Bonded<2> for Springs<'_> {
-    type Row = [u32; 2];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 2], _: usize) -> Result<[usize; 2], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<2> for Springs<'_> {
     #[inline]
     fn eval(&self, s: usize, ends: &[u32; 2], _: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), KernelError> {
         let rest = &self.rest[s];

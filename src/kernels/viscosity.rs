@@ -11,7 +11,7 @@
 //! momentum unless `γT = 0`.
 
 use super::rng::{pair_normals, Stream};
-use super::bonded::{self, native_row, Bonded, Motion};
+use super::bonded::{self, Motion, NativeBonded};
 use super::{KernelError, Tally};
 use crate::geom::Vec3;
 
@@ -133,15 +133,7 @@ impl<'a> Edges<'a> {
     }
 }
 
-impl Bonded<2> for Edges<'_> {
-    type Row = [u32; 2];
-    type Fault = KernelError;
-
-    #[inline]
-    fn vertices(&self, _: usize, row: &[u32; 2], _: usize) -> Result<[usize; 2], KernelError> {
-        Ok(native_row(row))
-    }
-
+impl NativeBonded<2> for Edges<'_> {
     /// No energy; the dissipative and random force, `[-fj, fj]`.
     #[inline]
     fn eval(&self, k: usize, ends: &[u32; 2], v: &[usize; 2], x: &[Vec3; 2]) -> Result<(f64, [Vec3; 2]), KernelError> {
